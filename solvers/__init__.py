@@ -1,0 +1,28 @@
+"""Recurrent-neural-network solvers of time-variant QPs (pure numpy + numba).
+
+Layout, after the paper's concepts:
+  tvqp      the TVQP of eq. (2) and its per-instant Snapshot; the §4 example eq. (25)
+  kkt       the KKT residual ε with the perturbed Fischer–Burmeister function, M, ∂ε/∂t (eq. 3–7)
+  params    every model parameter in one place, with the choices where the paper is silent
+  models    GNN, ZNN and the six models of Table 1 (eq. 6–13)
+  noise     δ(t) with its bound Δ
+  stepping  forward Euler: Stepper (one step at a time) and simulate()
+  exact     the exact QP optimum by quadprog (ground truth and the ``qp`` baseline)
+"""
+
+from .exact import QPError, solve_snapshot
+from .kkt import evaluate, residual
+from .models import MODELS, NETWORKS, TABLE1, get_spec
+from .noise import (NOISE_KINDS, ConstantNoise, CosineNoise, CosinePlusWhite, FunctionNoise, NoNoise,
+                    Noise, WhiteNoise, make_noise)
+from .params import FIG1_ALPHAS, ModelParams, UnknownParameterError
+from .stepping import DivergenceError, Run, SingularMatrixError, SolverError, Stepper, simulate
+from .tvqp import TVQP, Snapshot, paper_eq25
+
+__all__ = [
+    "TVQP", "Snapshot", "paper_eq25", "simulate", "Stepper", "Run", "ModelParams", "MODELS", "NETWORKS",
+    "TABLE1", "FIG1_ALPHAS", "get_spec", "Noise", "NoNoise", "ConstantNoise", "CosineNoise", "WhiteNoise",
+    "CosinePlusWhite", "FunctionNoise", "NOISE_KINDS", "make_noise", "evaluate", "residual",
+    "solve_snapshot", "QPError", "SolverError", "DivergenceError", "SingularMatrixError",
+    "UnknownParameterError",
+]

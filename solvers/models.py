@@ -1,0 +1,312 @@
+"""The recurrent neural networks of §2.2 and Table 1, as right-hand sides ẏ = R(y, t).
+
+Gradient type (explicit ẏ; noise δ enters additively on ẏ, see ``params``):
+
+* ``gnn``        – eq. (6⁺):  ẏ = −γ Mᵀε.
+* ``fo-gnn``     – Table 1 row 1:  ẏ = −γ Mᵀε / Γ(2−α) ⊙ |y_i − y_{i−1} + ε_fo|^{1−α}.
+* ``pragnn``     – Table 1 row 2:  ẏ = −k(t) Mᵀε − γ₂ Mᵀε − γ₃ Mᵀε / ‖Mᵀε‖.
+* ``nifznn``     – Table 1 row 4:  ẏ = −Mᵀε/‖Mᵀε‖² · (εᵀ ∂ε/∂t + γ‖ε‖²/2).
+
+Zeroing type (implicit; eq. 8 and eq. 12):  M ẏ = −N y − σ − γ(t) Φ(ε) + δ(t),  N y + σ = ∂ε/∂t.
+
+* ``znn``           – eq. (7)/(8), linear activation Φ(x) = x, γ(t) = γ.
+* ``sptc-nt-znn``   – Table 1 row 3, γ(t) = γ:
+      Φ(x) = x/(t_c − t)                           for t < t_c
+      Φ(x) = x + |x|^p sign(x) + ξ sign(x)         for t ≥ t_c          (element-wise)
+* ``ptc-foznn``     – Table 1 row 5, γ(t) = γ t^{α−1} (eq. 12):
+      Φ(x) = π/(2κγ t_c^α) (‖x‖^{1−κ} + ‖x‖^{1+κ}) x/‖x‖
+* ``sptc-an-foznn`` – eq. (12)–(13), Table 1 row 6, γ(t) = γ t^{α−1}:
+      Φ(x) = 1/(γ t_c^{α−1}) (x/(t_c − t) + γ‖x‖²/(t_c − t)² · x/‖x‖)                    t < t_c
+      Φ(x) = 1/(γ t^{α−1}) (x/(t_p − t) + (ζ + γ t^{α−1}‖x‖²/(t_p − t)²) · x/‖x‖)      t ≥ t_c
+      t_p = (1 − exp(−π/(2√(ζ(ζ − Δ))))) t_c
+
+x/‖x‖ is taken as 0 at x = 0 (the sign convention); NIFZNN's step is 0 when Mᵀε = 0.
+Every hazard safeguard is listed in one place: the docstring of ``solvers.params``.
+
+Beyond the paper, ``qp`` is the exact per-step QP solution by quadprog (ground truth / the
+baseline a robotics user would pick); see ``solvers.exact``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .kkt import kkt_terms
+from .params import PRAGNN_K_MODES, ModelParams, resolve_zeta
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    name: str
+    kind: int  # index into the numba kernel's branch table (-1: not a network)
+    family: str  # "gradient", "zeroing" or "exact"
+    uses: frozenset  # ModelParams fields the model reads (others are accepted and ignored)
+    anti_noise: bool  # requires ζ > Δ when Δ > 0
+    fractional: bool  # uses the gain t^{α−1}
+    source: str  # where in the paper
+
+
+_COMMON = {"tau"}
+MODELS: dict[str, ModelSpec] = {
+    s.name: s
+    for s in (
+        ModelSpec("gnn", 0, "gradient", frozenset({"gamma"}) | _COMMON, False, False, "eq. (6+), §2.2.1"),
+        ModelSpec("znn", 1, "zeroing", frozenset({"gamma"}) | _COMMON, False, False, "eq. (6)–(8), §2.2.2"),
+        ModelSpec("fo-gnn", 2, "gradient", frozenset({"gamma", "alpha", "fo_gnn_alpha", "fo_gnn_eps"}) | _COMMON,
+                  False, False, "Table 1 row 1"),
+        ModelSpec("pragnn", 3, "gradient",
+                  frozenset({"gamma", "t_c", "zeta", "zeta_factor", "gamma2", "gamma3", "pragnn_k"}) | _COMMON,
+                  True, False, "Table 1 row 2"),
+        ModelSpec("sptc-nt-znn", 4, "zeroing", frozenset({"gamma", "t_c", "p", "zeta", "zeta_factor", "xi"}) | _COMMON,
+                  True, False, "Table 1 row 3, with eq. (8)"),
+        ModelSpec("nifznn", 5, "gradient", frozenset({"gamma"}) | _COMMON, False, False, "Table 1 row 4"),
+        ModelSpec("ptc-foznn", 6, "zeroing",
+                  frozenset({"gamma", "t_c", "alpha", "ptc_foznn_alpha", "kappa", "t_floor"}) | _COMMON,
+                  False, True, "Table 1 row 5, with eq. (12)"),
+        ModelSpec("sptc-an-foznn", 7, "zeroing",
+                  frozenset({"gamma", "t_c", "alpha", "zeta", "zeta_factor", "t_floor"}) | _COMMON,
+                  True, True, "eq. (12)–(13), Table 1 row 6"),
+        ModelSpec("qp", -1, "exact", frozenset(), False, False, "exact QP by quadprog (not in the paper)"),
+    )
+}
+NETWORKS = tuple(n for n, s in MODELS.items() if s.kind >= 0)
+# The six models compared in Table 1, in the paper's order.
+TABLE1 = ("fo-gnn", "pragnn", "sptc-nt-znn", "nifznn", "ptc-foznn", "sptc-an-foznn")
+
+
+def get_spec(model: str) -> ModelSpec:
+    try:
+        return MODELS[model]
+    except KeyError:
+        raise ValueError(f"unknown model {model!r}; valid models: {', '.join(MODELS)}") from None
+
+
+# Layout of the resolved parameter vector handed to the numba kernel.
+(P_GAMMA, P_TC, P_ALPHA, P_P, P_KAPPA, P_ZETA, P_G2, P_G3, P_XI, P_TP, P_FO_EPS, P_FO_ALPHA,
+ P_FO_GINV, P_PTC_ALPHA, P_TFLOOR, P_PRAGNN_K, P_TAU, P_SIZE) = range(18)
+
+
+def _in_open01(name, v):
+    if not (0.0 < v <= 1.0):
+        raise ValueError(f"{name} must be in (0, 1], got {v}")
+
+
+def resolve(spec: ModelSpec, params: ModelParams, bound: float, dt: float) -> np.ndarray:
+    """Validate ``params`` for ``spec`` and return the numeric vector for the kernel.
+
+    Raises ValueError naming the parameter and its allowed range.
+    """
+    u = spec.uses
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be > 0, got {dt}")
+    if not (bound >= 0.0 and math.isfinite(bound)):
+        raise ValueError(f"noise bound Δ must be finite and ≥ 0, got {bound}")
+    if "gamma" in u and not params.gamma > 0:
+        raise ValueError(f"gamma must be > 0, got {params.gamma}")
+    if "tau" in u and not params.tau > 0:
+        raise ValueError(f"tau must be > 0, got {params.tau}")
+    if "t_c" in u:
+        if not params.t_c > 0:
+            raise ValueError(f"t_c must be > 0, got {params.t_c}")
+        if dt >= params.t_c:
+            raise ValueError(f"dt must be < t_c = {params.t_c} (dt in (0, t_c)), got dt = {dt}")
+    alpha = params.alpha
+    fo_alpha = params.fo_gnn_alpha if params.fo_gnn_alpha is not None else alpha
+    ptc_alpha = params.ptc_foznn_alpha if params.ptc_foznn_alpha is not None else alpha
+    if spec.name == "sptc-an-foznn":
+        _in_open01("alpha", alpha)
+    if spec.name == "fo-gnn":
+        _in_open01("fo_gnn_alpha" if params.fo_gnn_alpha is not None else "alpha", fo_alpha)
+        if not params.fo_gnn_eps >= 0:
+            raise ValueError(f"fo_gnn_eps must be ≥ 0, got {params.fo_gnn_eps}")
+    if spec.name == "ptc-foznn":
+        _in_open01("ptc_foznn_alpha" if params.ptc_foznn_alpha is not None else "alpha", ptc_alpha)
+        if not (0.0 < params.kappa < 1.0):
+            raise ValueError(f"kappa must be in (0, 1), got {params.kappa}")
+    if spec.name == "sptc-nt-znn" and not params.p > 0:
+        raise ValueError(f"p must be > 0, got {params.p}")
+    if spec.name == "pragnn":
+        if params.pragnn_k not in PRAGNN_K_MODES:
+            raise ValueError(f"pragnn_k must be one of {PRAGNN_K_MODES}, got {params.pragnn_k!r}")
+        if not params.gamma2 >= 0:
+            raise ValueError(f"gamma2 must be ≥ 0, got {params.gamma2}")
+    if params.t_floor is not None and not params.t_floor > 0:
+        raise ValueError(f"t_floor must be > 0 (or None for dt), got {params.t_floor}")
+    zeta, gamma3, xi, t_p = resolve_zeta(params, bound) if "t_c" in u or "zeta" in u else (0.0, 0.0, 0.0, 0.0)
+    if spec.anti_noise:
+        if zeta < 0:
+            raise ValueError(f"zeta must be ≥ 0, got {zeta}")
+        if bound > 0 and not zeta > bound:
+            raise ValueError(
+                f"zeta must be > Δ = {bound:g} (the noise bound) for {spec.name}, got zeta = {zeta:g}; "
+                f"allowed range: ({bound:g}, inf), the paper's rule is zeta = 5Δ = {5 * bound:g}"
+            )
+    prm = np.zeros(P_SIZE)
+    prm[P_GAMMA] = params.gamma
+    prm[P_TC] = params.t_c
+    prm[P_ALPHA] = alpha
+    prm[P_P] = params.p
+    prm[P_KAPPA] = params.kappa
+    prm[P_ZETA] = zeta
+    prm[P_G2] = params.gamma2
+    prm[P_G3] = gamma3
+    prm[P_XI] = xi
+    prm[P_TP] = t_p
+    prm[P_FO_EPS] = params.fo_gnn_eps
+    prm[P_FO_ALPHA] = fo_alpha
+    prm[P_FO_GINV] = 1.0 / math.gamma(2.0 - fo_alpha) if 0 < fo_alpha <= 1 else 1.0
+    prm[P_PTC_ALPHA] = ptc_alpha
+    prm[P_TFLOOR] = params.t_floor if params.t_floor is not None else dt
+    prm[P_PRAGNN_K] = float(PRAGNN_K_MODES.index(params.pragnn_k)) if params.pragnn_k in PRAGNN_K_MODES else 0.0
+    prm[P_TAU] = params.tau
+    return prm
+
+
+# Status codes returned by the kernel.
+OK, SINGULAR, NONFINITE = 0, 1, 2
+
+
+@njit(cache=True)
+def _norm(v):
+    s = 0.0
+    for i in range(v.shape[0]):
+        s += v[i] * v[i]
+    return math.sqrt(s)
+
+
+@njit(cache=True)
+def _mt_eps(M, eps, g):
+    """g = Mᵀ ε."""
+    size = eps.shape[0]
+    for j in range(size):
+        s = 0.0
+        for i in range(size):
+            s += M[i, j] * eps[i]
+        g[j] = s
+
+
+@njit(cache=True)
+def model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
+    """Write ẏ of model ``kind`` into ``out``. ``g`` is a scratch vector. Returns a status code."""
+    size = y.shape[0]
+    gamma = prm[P_GAMMA]
+    if kind == 0 or kind == 2 or kind == 3 or kind == 5:  # ---------- gradient family
+        _mt_eps(M, eps, g)
+        if kind == 0:  # GNN, eq. (6+)
+            for i in range(size):
+                out[i] = -gamma * g[i] + delta[i]
+        elif kind == 2:  # FO-GNN, Table 1 row 1
+            a = prm[P_FO_ALPHA]
+            c = gamma * prm[P_FO_GINV]
+            fe = prm[P_FO_EPS]
+            for i in range(size):
+                out[i] = -c * g[i] * abs(y[i] - y_prev[i] + fe) ** (1.0 - a) + delta[i]
+        elif kind == 3:  # PRAGNN, Table 1 row 2
+            k = gamma
+            if prm[P_PRAGNN_K] == 1.0:
+                tc = prm[P_TC]
+                if t < tc - 0.5 * dt:
+                    k = gamma * tc / max(tc - t, dt)
+            ng = _norm(g)
+            inv = 1.0 / ng if ng > 0.0 else 0.0
+            for i in range(size):
+                out[i] = -(k + prm[P_G2]) * g[i] - prm[P_G3] * g[i] * inv + delta[i]
+        else:  # NIFZNN, Table 1 row 4
+            ng2 = 0.0
+            for i in range(size):
+                ng2 += g[i] * g[i]
+            s = 0.0
+            e2 = 0.0
+            for i in range(size):
+                s += eps[i] * dedt[i]
+                e2 += eps[i] * eps[i]
+            s += gamma * e2 / 2.0
+            scale = s / ng2 if ng2 > 0.0 else 0.0
+            for i in range(size):
+                out[i] = -g[i] * scale + delta[i]
+        for i in range(size):
+            if not math.isfinite(out[i]):
+                return NONFINITE
+        return OK
+    # ---------------------------------------------------------------- zeroing family
+    # g ← γ(t) Φ(ε)
+    ne = _norm(eps)
+    unit = 1.0 / ne if ne > 0.0 else 0.0  # x/‖x‖ := 0 at x = 0
+    tc = prm[P_TC]
+    if kind == 1:  # ZNN, linear activation
+        for i in range(size):
+            g[i] = gamma * eps[i]
+    elif kind == 4:  # SPTC-NT-ZNN, Table 1 row 3
+        if t < tc - 0.5 * dt:
+            gap = max(tc - t, dt)
+            for i in range(size):
+                g[i] = gamma * eps[i] / gap
+        else:
+            pp = prm[P_P]
+            xi = prm[P_XI]
+            for i in range(size):
+                e = eps[i]
+                sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+                g[i] = gamma * (e + abs(e) ** pp * sg + xi * sg)
+    elif kind == 6:  # PTC-FOZNN, Table 1 row 5:  γ t^{α−1} Φ(ε)
+        a = prm[P_PTC_ALPHA]
+        kap = prm[P_KAPPA]
+        te = max(t, prm[P_TFLOOR])
+        c = math.pi * te ** (a - 1.0) / (2.0 * kap * tc ** a)
+        mag = c * (ne ** (1.0 - kap) + ne ** (1.0 + kap)) * unit
+        for i in range(size):
+            g[i] = mag * eps[i]
+    else:  # SPTC-AN-FOZNN, eq. (13) times γ t^{α−1} (eq. 12)
+        a = prm[P_ALPHA]
+        te = max(t, prm[P_TFLOOR])
+        if t < tc - 0.5 * dt:
+            gap = max(tc - t, dt)
+            r = (te / tc) ** (a - 1.0)  # γ t^{α−1} / (γ t_c^{α−1})
+            lin = r / gap
+            quad = r * gamma * ne * ne / (gap * gap) * unit
+            for i in range(size):
+                g[i] = (lin + quad) * eps[i]
+        else:
+            tp = prm[P_TP]
+            gap = -max(t - tp, dt)  # t_p − t < 0, magnitude floored at dt
+            gt = gamma * te ** (a - 1.0)
+            lin = 1.0 / gap
+            sat = (prm[P_ZETA] + gt * ne * ne / (gap * gap)) * unit
+            for i in range(size):
+                g[i] = (lin + sat) * eps[i]
+    rhs = np.empty(size)
+    for i in range(size):
+        rhs[i] = -dedt[i] - g[i] + delta[i]
+    try:
+        sol = np.linalg.solve(M, rhs)
+    except Exception:  # noqa: BLE001 - numba raises LinAlgError for a singular M
+        return SINGULAR
+    for i in range(size):
+        v = sol[i]
+        if not math.isfinite(v):
+            return SINGULAR
+        out[i] = v
+    return OK
+
+
+@njit(cache=True)
+def euler_step(kind, t, dt, H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, y_prev, delta, prm,
+               eps, M, dedt, g, ydot):
+    """One forward-Euler step y ← y + dt·ẏ of model ``kind``. Returns (status, ‖ε(y_k, t_k)‖)."""
+    res = kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, prm[P_TAU], eps, M, dedt)
+    status = model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, ydot)
+    if status != OK:
+        return status, res
+    size = y.shape[0]
+    for i in range(size):
+        y_prev[i] = y[i]
+        v = y[i] + dt * ydot[i]
+        if not math.isfinite(v):
+            return NONFINITE, res
+        y[i] = v
+    return OK, res
+

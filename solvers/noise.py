@@ -1,0 +1,221 @@
+"""Additive noise δ(t) of eq. (8) / eq. (12), each with its known bound Δ = ‖δ‖∞ (Assumption 1).
+
+Kinds (§4 and §5): none, constant c, a·cos t, bounded white noise a·n̄(t) (n̄ uniform in [−1, 1],
+drawn independently per component and per step), and a·cos t + b·n̄(t) (§5 uses a = b = 1).
+Random noise draws from a seeded ``numpy.random.Generator``: the same seed gives the same run.
+
+The models read ``bound`` to apply the rule ζ = 5Δ.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+_BLOCK = 1024  # white-noise rows drawn at once (keeps the per-step cost at one copy)
+
+
+class Noise:
+    """Base class: δ(t) ∈ R^size, bounded by ``bound`` in the ∞-norm."""
+
+    name = "noise"
+
+    def __init__(self):
+        self.size = 0
+        self._buf = np.zeros(0)
+
+    @property
+    def bound(self) -> float:  # Δ
+        raise NotImplementedError
+
+    def reset(self, size: int, seed: int | None = 0) -> None:
+        """Prepare for vectors of length ``size`` and (re)seed the generator."""
+        self.size = int(size)
+        self._buf = np.zeros(self.size)
+
+    def sample(self, t: float, k: int) -> np.ndarray:
+        """δ(t_k) as a vector of length ``size`` (a buffer owned by the noise: copy to keep)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name
+
+
+class NoNoise(Noise):
+    name = "none"
+
+    @property
+    def bound(self) -> float:
+        return 0.0
+
+    def sample(self, t, k):
+        return self._buf
+
+
+class ConstantNoise(Noise):
+    name = "constant"
+
+    def __init__(self, value: float = 0.5):
+        super().__init__()
+        self.value = float(value)
+
+    @property
+    def bound(self):
+        return abs(self.value)
+
+    def reset(self, size, seed=0):
+        super().reset(size, seed)
+        self._buf[:] = self.value
+
+    def sample(self, t, k):
+        return self._buf
+
+    def describe(self):
+        return f"{self.value:g}"
+
+
+class CosineNoise(Noise):
+    """δ(t) = a·cos t in every component (§4 uses a = 0.2)."""
+
+    name = "cos"
+
+    def __init__(self, amplitude: float = 0.2):
+        super().__init__()
+        self.amplitude = float(amplitude)
+
+    @property
+    def bound(self):
+        return abs(self.amplitude)
+
+    def sample(self, t, k):
+        self._buf[:] = self.amplitude * math.cos(t)
+        return self._buf
+
+    def describe(self):
+        return f"{self.amplitude:g}·cos t"
+
+
+class WhiteNoise(Noise):
+    """δ(t) = a·n̄(t), n̄ uniform in [−1, 1] per component per step (§4 uses a = 0.5)."""
+
+    name = "white"
+
+    def __init__(self, amplitude: float = 0.5):
+        super().__init__()
+        self.amplitude = float(amplitude)
+        self._rng = np.random.default_rng(0)
+        self._block = np.zeros((0, 0))
+        self._row = 0
+
+    @property
+    def bound(self):
+        return abs(self.amplitude)
+
+    def reset(self, size, seed=0):
+        super().reset(size, seed)
+        self._rng = np.random.default_rng(seed)
+        self._block = np.zeros((0, self.size))
+        self._row = 0
+
+    def _next(self) -> np.ndarray:
+        if self._row >= self._block.shape[0]:
+            self._block = self._rng.uniform(-1.0, 1.0, size=(_BLOCK, self.size))
+            self._row = 0
+        row = self._block[self._row]
+        self._row += 1
+        return row
+
+    def sample(self, t, k):
+        np.multiply(self._next(), self.amplitude, out=self._buf)
+        return self._buf
+
+    def describe(self):
+        return f"{self.amplitude:g}·n̄(t)"
+
+
+class CosinePlusWhite(WhiteNoise):
+    """δ(t) = a·cos t + b·n̄(t) (§5 uses a = b = 1, so Δ = 2)."""
+
+    name = "cos+white"
+
+    def __init__(self, cos_amplitude: float = 1.0, white_amplitude: float = 1.0):
+        super().__init__(white_amplitude)
+        self.cos_amplitude = float(cos_amplitude)
+
+    @property
+    def bound(self):
+        return abs(self.cos_amplitude) + abs(self.amplitude)
+
+    def sample(self, t, k):
+        np.multiply(self._next(), self.amplitude, out=self._buf)
+        self._buf += self.cos_amplitude * math.cos(t)
+        return self._buf
+
+    def describe(self):
+        return f"{self.cos_amplitude:g}·cos t + {self.amplitude:g}·n̄(t)"
+
+
+class FunctionNoise(Noise):
+    """A user callable t ↦ float, added to every component. ``bound`` must be given or estimated."""
+
+    name = "function"
+
+    def __init__(self, fn: Callable[[float], float], bound: float):
+        super().__init__()
+        self.fn = fn
+        self._bound = float(bound)
+
+    @property
+    def bound(self):
+        return self._bound
+
+    def sample(self, t, k):
+        v = float(self.fn(t))
+        if not math.isfinite(v):
+            raise ValueError(f"noise callable returned a non-finite value {v} at t = {t}")
+        self._buf[:] = v
+        return self._buf
+
+
+NOISE_KINDS = ("none", "constant", "cos", "white", "cos+white")
+
+
+def make_noise(kind: str = "none", amplitude: float | None = None) -> Noise:
+    """A noise by name (one of ``NOISE_KINDS``); ``amplitude`` scales it (None: the paper's)."""
+    if kind == "none":
+        return NoNoise()
+    if kind == "constant":
+        return ConstantNoise(0.5 if amplitude is None else amplitude)
+    if kind == "cos":
+        return CosineNoise(0.2 if amplitude is None else amplitude)
+    if kind == "white":
+        return WhiteNoise(0.5 if amplitude is None else amplitude)
+    if kind == "cos+white":
+        a = 1.0 if amplitude is None else amplitude
+        return CosinePlusWhite(a, a)
+    raise ValueError(f"unknown noise kind {kind!r}; valid kinds: {', '.join(NOISE_KINDS)}")
+
+
+def as_noise(noise, times: np.ndarray | None = None) -> Noise:
+    """Coerce ``noise`` (None, a Noise, a kind name, or a callable of t) into a Noise.
+
+    For a callable, the bound Δ is max |δ(t_k)| over the run's time grid ``times``.
+    """
+    if noise is None:
+        return NoNoise()
+    if isinstance(noise, Noise):
+        return noise
+    if isinstance(noise, str):
+        return make_noise(noise)
+    if callable(noise):
+        if times is None:
+            raise ValueError("a callable noise needs the time grid to estimate its bound Δ")
+        vals = np.array([float(noise(t)) for t in times])
+        if not np.all(np.isfinite(vals)):
+            raise ValueError("noise callable returned non-finite values")
+        return FunctionNoise(noise, float(np.max(np.abs(vals))) if vals.size else 0.0)
+    raise ValueError(
+        f"noise must be None, a solvers.noise.Noise, one of {NOISE_KINDS}, or a callable of t; got {noise!r}"
+    )

@@ -1,0 +1,211 @@
+"""Forward-Euler time stepping (§4: "discretized using the forward Euler method, Δt = 1e-3 s").
+
+:class:`Stepper` advances one model one step at a time on snapshots handed over by the caller; it
+serves both :func:`simulate` (snapshots from a :class:`~solvers.tvqp.TVQP`) and the robot loop of
+``robots.control`` (snapshots from Pinocchio). Nothing is simulated twice.
+
+    y_{k+1} = y_k + dt · ẏ(y_k, t_k),   t_k = k · dt
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import models as _m
+from .exact import QPError, solve_snapshot
+from .kkt import KKTBuffers, evaluate
+from .noise import Noise, as_noise
+from .params import ModelParams, UnknownParameterError
+from .tvqp import TVQP, Snapshot
+
+
+class SolverError(RuntimeError):
+    """A run that cannot go on. ``model``, ``t`` and ``step`` say where."""
+
+    def __init__(self, message: str, model: str, t: float, step: int):
+        super().__init__(message)
+        self.model, self.t, self.step = model, t, step
+
+
+class DivergenceError(SolverError):
+    """The state became non-finite or exceeded ``state_limit``."""
+
+
+class SingularMatrixError(SolverError):
+    """M(t) was singular (or so ill-conditioned that the solve gave non-finite values)."""
+
+
+class Stepper:
+    """One model, stepped one forward-Euler step at a time.
+
+    Parameters
+    ----------
+    model : a name of ``solvers.MODELS``.
+    dims : (n, m, p) of the problem.
+    dt : step [s], in (0, t_c) for the models that use t_c.
+    params : a :class:`~solvers.params.ModelParams` (defaults: §4's values).
+    noise : a :class:`~solvers.noise.Noise` (None: no noise). Its ``bound`` is Δ.
+    seed : seed of the noise generator.
+    state_limit : a |y_i| beyond this counts as divergence (a safeguard, not in the paper).
+    """
+
+    def __init__(self, model: str, dims: tuple[int, int, int], dt: float = 1e-3,
+                 params: ModelParams | None = None, noise: Noise | None = None, seed: int = 0,
+                 state_limit: float = 1e10):
+        self.spec = _m.get_spec(model)
+        self.model = model
+        n, m, p = (int(v) for v in dims)
+        if n <= 0 or m < 0 or p < 0:
+            raise ValueError(f"dims must be (n ≥ 1, m ≥ 0, p ≥ 0), got {dims}")
+        self.dims = (n, m, p)
+        self.size = n + m + p
+        self.dt = float(dt)
+        self.params = params if params is not None else ModelParams()
+        self.noise = noise if noise is not None else as_noise(None)
+        self.seed = seed
+        self.state_limit = float(state_limit)
+        if not self.dt > 0 or not math.isfinite(self.dt):
+            raise ValueError(f"dt must be > 0, got {dt}")
+        self.prm = _m.resolve(self.spec, self.params, self.noise.bound, self.dt) if self.spec.kind >= 0 else None
+        self.buf = KKTBuffers(n, m, p)
+        self._g = np.zeros(self.size)
+        self._ydot = np.zeros(self.size)
+        self.y = np.zeros(self.size)
+        self.y_prev = np.zeros(self.size)
+        self.k = 0
+        self.reset()
+
+    @property
+    def bound(self) -> float:
+        """Δ, the noise bound the model was configured with."""
+        return self.noise.bound
+
+    def reset(self, y0: np.ndarray | None = None) -> None:
+        """Back to step 0 with state y0 (None: zeros) and the noise re-seeded."""
+        if y0 is None:
+            self.y[:] = 0.0
+        else:
+            y0 = np.asarray(y0, dtype=np.float64).reshape(-1)
+            if y0.shape != (self.size,):
+                raise ValueError(f"mismatched shapes: y0 has shape {y0.shape}, expected ({self.size},) = n+m+p")
+            if not np.all(np.isfinite(y0)):
+                raise ValueError("y0 contains NaN or inf")
+            self.y[:] = y0
+        self.y_prev[:] = self.y
+        self.k = 0
+        self.noise.reset(self.size, self.seed)
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def applied(self) -> np.ndarray:
+        """The state y_k that the last step acted with (its x is the q̇ a robot should apply)."""
+        return self.y_prev
+
+    def step(self, snap: Snapshot, t: float | None = None) -> float:
+        """Advance y by one Euler step on ``snap`` (the problem at t_k). Returns ‖ε(y_k, t_k)‖₂."""
+        t = self.k * self.dt if t is None else t
+        if snap.H.shape[0] != self.dims[0] or snap.A.shape[0] != self.dims[1] or snap.C.shape[0] != self.dims[2]:
+            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, stepper dims {self.dims}")
+        if self.spec.kind < 0:
+            res = self._exact_step(snap, t)
+        else:
+            delta = self.noise.sample(t, self.k)
+            b = self.buf
+            status, res = _m.euler_step(
+                self.spec.kind, t, self.dt, snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d,
+                snap.dH, snap.drho, snap.dA, snap.db, snap.dC, snap.dd, self.y, self.y_prev, delta,
+                self.prm, b.eps, b.M, b.dedt, self._g, self._ydot)
+            if status != _m.OK:
+                self._fail(status, t)
+            if np.abs(self.y).max() > self.state_limit:
+                raise DivergenceError(
+                    f"{self.model} diverged at t = {t:.6g} s (step {self.k}): |y| exceeded "
+                    f"state_limit = {self.state_limit:g}", self.model, t, self.k)
+        self.k += 1
+        return res
+
+    def residual(self, snap: Snapshot) -> float:
+        """‖ε(y, t)‖₂ of the current state on ``snap`` (no step)."""
+        return evaluate(snap, self.y, self.params.tau, self.buf)[3]
+
+    def _exact_step(self, snap: Snapshot, t: float) -> float:
+        try:
+            y = solve_snapshot(snap)
+        except QPError as exc:
+            raise SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k) from exc
+        self.y[:] = y
+        self.y_prev[:] = y
+        return evaluate(snap, self.y, self.params.tau, self.buf)[3]
+
+    def _fail(self, status: int, t: float):
+        if status == _m.SINGULAR:
+            raise SingularMatrixError(
+                f"{self.model}: M(t) is singular or ill-conditioned at t = {t:.6g} s (step {self.k}); "
+                "check that A(t) and the active rows of C(t) have full row rank", self.model, t, self.k)
+        raise DivergenceError(
+            f"{self.model} diverged at t = {t:.6g} s (step {self.k}): the state became non-finite",
+            self.model, t, self.k)
+
+
+@dataclass
+class Run:
+    """A simulated run: samples t_k, states y_k and residuals ‖ε(y_k, t_k)‖₂."""
+
+    model: str
+    t: np.ndarray  # (K,)
+    y: np.ndarray  # (K, n+m+p)
+    residual: np.ndarray  # (K,)
+    dims: tuple[int, int, int]
+    params: ModelParams
+    noise: str
+    bound: float
+    info: dict = field(default_factory=dict)
+
+    @property
+    def x(self) -> np.ndarray:
+        """(K, n): the primal part of y."""
+        return self.y[:, : self.dims[0]]
+
+
+def simulate(problem: TVQP, model: str = "sptc-an-foznn", dt: float = 1e-3, t_end: float = 10.0,
+             noise=None, seed: int = 0, y0: np.ndarray | None = None, progress: bool = False,
+             **params) -> Run:
+    """Run ``model`` on ``problem`` over [0, t_end] with forward Euler at step ``dt``.
+
+    ``noise``: None, a :class:`~solvers.noise.Noise`, a kind name, or a callable of t returning a
+    float that is added to every component (its bound Δ is taken as max |δ(t_k)| on the grid).
+    ``params``: any :class:`~solvers.params.ModelParams` field (γ, t_c, α, ζ, …); fields the model
+    does not use are ignored, unknown names raise. ``zeta`` defaults to the rule ζ = 5Δ.
+    """
+    if not isinstance(problem, TVQP):
+        raise ValueError(f"problem must be a solvers.TVQP, got {type(problem).__name__}")
+    if not (t_end > 0 and math.isfinite(t_end)):
+        raise ValueError(f"t_end must be > 0, got {t_end}")
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be > 0, got {dt}")
+    unknown = set(params) - set(ModelParams.names())
+    if unknown:
+        raise UnknownParameterError(
+            f"unknown parameter(s) {sorted(unknown)}; valid: {', '.join(ModelParams.names())}")
+    K = int(round(t_end / dt)) + 1
+    times = np.arange(K) * dt
+    nz = as_noise(noise, times)
+    stepper = Stepper(model, problem.dims, dt, ModelParams(**params), nz, seed)
+    stepper.reset(y0)
+    ys = np.empty((K, stepper.size))
+    res = np.empty(K)
+    it = range(K)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc=model, unit="step", leave=False)
+    for k in it:
+        res[k] = stepper.step(problem.snapshot(times[k]), times[k])
+        ys[k] = stepper.applied
+    return Run(model, times, ys, res, problem.dims, stepper.params, nz.describe(), nz.bound)
