@@ -26,7 +26,10 @@ def solve_snapshot(snap: Snapshot) -> np.ndarray:
     Cq[:, m:] = -snap.C.T
     bq = np.concatenate([snap.b, -snap.d])
     try:
-        x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho, Cq, bq, m)
+        if m + p == 0:  # quadprog cannot index an empty constraint matrix: pass none
+            x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho)
+        else:
+            x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho, Cq, bq, m)
     except ValueError as exc:
         raise QPError(f"QP has no solution: {exc}") from exc
     y = np.empty(n + m + p)

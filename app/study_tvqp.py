@@ -1,0 +1,277 @@
+"""§4 numerical study: the TVQP of eq. (25) solved by the Table 1 models (Figs. 1–2 and a table).
+
+    python -m app.study_tvqp [--out DIR] [--t-end 10] [--dt 1e-3] [--extras]
+
+Runs, at the paper's parameters (§4: γ = 2, t_c = 1 s, p = κ = 0.5, ζ = 5Δ, γ₂ = 0, γ₃ = ζ,
+ξ = ζ/γ, τ = 1e-8, forward Euler with Δt = 1e-3 s, y₀ = 0), under the three noises of §4
+(δ = 0, δ = 0.2 cos t, δ = 0.5 n̄(t)):
+
+* the six models of Table 1 (``solvers.TABLE1``; fractional orders α = 0.5 = ModelParams' default);
+* SPTC-AN-FOZNN at the three α of Fig. 1 (``solvers.FIG1_ALPHAS``; the paper does not name them);
+* GNN and ZNN for reference.
+
+Writes to DIR (default ``out/tvqp``): ``fig1_states.png`` (x₁, x₂ vs t, one column per noise,
+exact x* from quadprog dashed), ``fig2_residuals.png`` (‖ε‖ on a log scale per noise), and
+``table.md`` / ``table.csv`` with per-run metrics (see :func:`metrics`).
+
+``--extras`` adds the variants used by REPRODUCTION.md to test where the §4 claims do or do not
+hold: Δt = 1e-4 s for SPTC-AN-FOZNN (α = 0.5) and SPTC-NT-ZNN, and the noise-free case with an
+explicit ζ > 0 instead of the rule's ζ = 5Δ = 0. These are parameter changes of the literal
+models, not modified models; they are written to ``extras.md`` / ``extras.csv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from solvers import FIG1_ALPHAS, TABLE1, Run, get_spec, make_noise, paper_eq25, simulate, solve_snapshot
+from solvers.params import resolve_zeta
+
+THRESHOLDS = (1e-3, 1e-5)
+# The three noise cases of §4: (key, label, factory).
+NOISE_CASES = (
+    ("none", "δ = 0", lambda: None),
+    ("cos", "δ = 0.2 cos t", lambda: make_noise("cos", 0.2)),
+    ("white", "δ = 0.5 n̄(t)", lambda: make_noise("white", 0.5)),
+)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run: a model, its label, a noise key and parameter overrides."""
+
+    model: str
+    label: str
+    noise: str
+    params: dict = field(default_factory=dict)
+    dt: float | None = None  # None → the study's --dt
+
+
+def paper_cases() -> list[Case]:
+    """The runs of Figs. 1–2: Table 1, SPTC-AN-FOZNN at FIG1_ALPHAS, and GNN/ZNN for reference."""
+    cases = []
+    for key, _, _ in NOISE_CASES:
+        for model in TABLE1:
+            label = f"{model} (α=0.5)" if model == "sptc-an-foznn" else model
+            cases.append(Case(model, label, key))
+        for a in FIG1_ALPHAS:
+            cases.append(Case("sptc-an-foznn", f"sptc-an-foznn α={a:g}", key, {"alpha": a}))
+        cases += [Case("gnn", "gnn", key), Case("znn", "znn", key)]
+    return cases
+
+
+def extra_cases() -> list[Case]:
+    """Parameter variants that test the claims (see the module docstring)."""
+    cases = []
+    for key, _, _ in NOISE_CASES:
+        for model in ("sptc-an-foznn", "sptc-nt-znn"):
+            cases.append(Case(model, f"{model} dt=1e-4", key, dt=1e-4))
+    for z in (1e-3, 1e-2, 1e-1, 1.0):
+        cases.append(Case("sptc-an-foznn", f"sptc-an-foznn ζ={z:g}", "none", {"zeta": z}))
+        cases.append(Case("sptc-nt-znn", f"sptc-nt-znn ζ={z:g}", "none", {"zeta": z}))
+    return cases
+
+
+def first_below(t: np.ndarray, r: np.ndarray, thr: float) -> float:
+    """First sample time with r < thr (nan if never)."""
+    idx = np.flatnonzero(r < thr)
+    return float(t[idx[0]]) if idx.size else math.nan
+
+
+def stays_below(t: np.ndarray, r: np.ndarray, thr: float) -> float:
+    """First sample time from which r < thr up to the end of the run (nan if r ends above thr)."""
+    above = np.flatnonzero(r >= thr)
+    if above.size == 0:
+        return float(t[0])
+    return float(t[above[-1] + 1]) if above[-1] + 1 < t.size else math.nan
+
+
+def exact_states(problem, t: np.ndarray) -> np.ndarray:
+    """x*(t_k) from quadprog at every sample: (K, n)."""
+    n = problem.dims[0]
+    return np.array([solve_snapshot(problem.snapshot(tk))[:n] for tk in t])
+
+
+def metrics(run: Run, x_star: np.ndarray, t_c: float) -> dict:
+    """Residual and state-error figures of one run (x_star sampled on run.t).
+
+    eps_tc: ‖ε‖ at the sample t = t_c; eps_min_pre: min ‖ε‖ over [0, t_c];
+    eps_med_post / eps_max_post: median / max ‖ε‖ over (t_c, T]; eps_end: ‖ε(T)‖;
+    t_first_X / t_stay_X: first time ‖ε‖ < X / time from which it stays below X;
+    err_max_post / err_med_post: max / median over t ∈ (t_c, T] of max_i |x_i − x*_i|.
+    """
+    t, r = run.t, run.residual
+    k_c = int(round(t_c / (t[1] - t[0])))
+    post = t > t[k_c]
+    err = np.abs(run.x - x_star).max(axis=1)
+    out = {
+        "eps_tc": float(r[k_c]),
+        "eps_min_pre": float(r[: k_c + 1].min()),
+        "eps_med_post": float(np.median(r[post])),
+        "eps_max_post": float(r[post].max()),
+        "eps_end": float(r[-1]),
+        "err_med_post": float(np.median(err[post])),
+        "err_max_post": float(err[post].max()),
+    }
+    for thr in THRESHOLDS:
+        out[f"t_first_{thr:g}"] = first_below(t, r, thr)
+        out[f"t_stay_{thr:g}"] = stays_below(t, r, thr)
+    return out
+
+
+def run_cases(cases: list[Case], t_end: float, dt: float, seed: int, progress: bool = True):
+    """Simulate every case; returns [(case, run, metrics)]."""
+    from tqdm import tqdm
+
+    problem = paper_eq25()
+    factories = {k: f for k, _, f in NOISE_CASES}
+    x_star: dict[float, np.ndarray] = {}
+    results = []
+    for case in tqdm(cases, desc="runs", unit="run", disable=not progress):
+        step = case.dt if case.dt is not None else dt
+        run = simulate(problem, model=case.model, dt=step, t_end=t_end, noise=factories[case.noise](), seed=seed,
+                       **case.params)
+        if step not in x_star:
+            x_star[step] = exact_states(problem, run.t)
+        results.append((case, run, metrics(run, x_star[step], run.params.t_c)))
+    return results, x_star
+
+
+COLUMNS = ("noise", "run", "dt", "zeta", "eps_tc", "eps_min_pre", "eps_med_post", "eps_max_post", "eps_end",
+           "t_first_0.001", "t_stay_0.001", "t_first_1e-05", "t_stay_1e-05", "err_med_post", "err_max_post",
+           "reduction_vs_sptc_nt_znn")
+
+
+def table_rows(results) -> list[dict]:
+    """One row per run; reduction_vs_sptc_nt_znn = 1 − median post-t_c ‖ε‖ / SPTC-NT-ZNN's (same noise, same dt)."""
+    ref = {(c.noise, r.t[1] - r.t[0]): m["eps_med_post"] for c, r, m in results
+           if c.model == "sptc-nt-znn" and not c.params}
+    rows = []
+    for c, r, m in results:
+        dt = float(r.t[1] - r.t[0])
+        base = ref.get((c.noise, dt))
+        zeta = resolve_zeta(r.params, r.bound)[0] if "zeta" in get_spec(c.model).uses else math.nan
+        rows.append({
+            "noise": dict((k, lab) for k, lab, _ in NOISE_CASES)[c.noise], "run": c.label, "dt": dt,
+            "zeta": zeta, **m,
+            "reduction_vs_sptc_nt_znn": (1.0 - m["eps_med_post"] / base) if base else math.nan,
+        })
+    return rows
+
+
+def _fmt(v) -> str:
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "–"
+        return f"{v:.3g}" if abs(v) >= 1e-2 or v == 0 else f"{v:.2e}"
+    return str(v)
+
+
+def write_tables(rows: list[dict], stem: Path) -> None:
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    with open(stem.with_suffix(".csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: row[k] for k in COLUMNS})
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for row in rows:
+        lines.append("| " + " | ".join(_fmt(row[k]) for k in COLUMNS) + " |")
+    stem.with_suffix(".md").write_text(
+        "‖ε‖ = KKT residual (eq. 5) at the sample; post = over (t_c, T]; err = max_i |x_i − x*_i| with x* from "
+        "quadprog; t_first/t_stay = first time below / time from which it stays below the threshold (– never); "
+        "reduction = 1 − median post-t_c ‖ε‖ / SPTC-NT-ZNN's.\n\n" + "\n".join(lines) + "\n")
+
+
+def plot_figures(results, x_star: dict, dt: float, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paper = [(c, r) for c, r, _ in results if r.t[1] - r.t[0] == dt]
+    labels = list(dict.fromkeys(c.label for c, _ in paper))
+    colors = {lab: plt.cm.tab20(i % 20) for i, lab in enumerate(labels)}
+    ncol = len(NOISE_CASES)
+    paths = []
+    # Fig. 1: states.
+    fig, axes = plt.subplots(2, ncol, figsize=(5 * ncol, 7), sharex=True, squeeze=False)
+    for j, (key, title, _) in enumerate(NOISE_CASES):
+        for c, r in paper:
+            if c.noise != key:
+                continue
+            for i in range(2):
+                axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], lw=0.9, label=c.label)
+        t = paper[0][1].t
+        for i in range(2):
+            axes[i, j].plot(t, x_star[dt][:, i], "k--", lw=1.4, label="x* (quadprog)")
+            axes[i, j].set_ylabel(f"x{i + 1}")
+            axes[i, j].set_ylim(-1.6, 1.6)
+        axes[0, j].set_title(title)
+        axes[1, j].set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=6, ncol=2, loc="lower right")
+    fig.suptitle("Eq. (25): neural states vs exact solution (cf. Fig. 1)")
+    fig.tight_layout()
+    paths.append(out / "fig1_states.png")
+    fig.savefig(paths[-1], dpi=130)
+    plt.close(fig)
+    # Fig. 2: residuals.
+    fig, axes = plt.subplots(1, ncol, figsize=(5 * ncol, 4.2), sharey=True, squeeze=False)
+    for j, (key, title, _) in enumerate(NOISE_CASES):
+        ax = axes[0, j]
+        for c, r in paper:
+            if c.noise == key:
+                ax.semilogy(r.t, np.maximum(r.residual, 1e-16), color=colors[c.label], lw=0.9, label=c.label)
+        ax.axvline(paper[0][1].params.t_c, color="grey", ls=":", lw=1)
+        ax.set_title(title)
+        ax.set_xlabel("t [s]")
+        ax.set_ylim(1e-12, 1e1)
+    axes[0, 0].set_ylabel("‖ε(t)‖₂")
+    axes[0, -1].legend(fontsize=6, ncol=2, loc="lower right")
+    fig.suptitle("Eq. (25): residual errors (cf. Fig. 2)")
+    fig.tight_layout()
+    paths.append(out / "fig2_residuals.png")
+    fig.savefig(paths[-1], dpi=130)
+    plt.close(fig)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m app.study_tvqp", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="out/tvqp", help="output directory (default: out/tvqp)")
+    ap.add_argument("--t-end", type=float, default=10.0, help="simulated time T [s] (default 10)")
+    ap.add_argument("--dt", type=float, default=1e-3, help="forward-Euler step Δt [s] (default 1e-3, §4)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the white noise (default 0)")
+    ap.add_argument("--extras", action="store_true", help="also run the dt = 1e-4 and ζ > 0 variants")
+    ap.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    a = ap.parse_args(argv)
+    if not (a.dt > 0 and a.t_end > a.dt):
+        ap.error(f"need 0 < dt < t_end, got dt = {a.dt}, t_end = {a.t_end}")
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results, x_star = run_cases(paper_cases(), a.t_end, a.dt, a.seed, not a.no_progress)
+    rows = table_rows(results)
+    write_tables(rows, out / "table")
+    written = plot_figures(results, x_star, a.dt, out) + [out / "table.md", out / "table.csv"]
+    if a.extras:
+        ex, _ = run_cases(extra_cases(), a.t_end, a.dt, a.seed, not a.no_progress)
+        write_tables(table_rows(ex), out / "extras")
+        written += [out / "extras.md", out / "extras.csv"]
+    for row in rows:
+        print(f"{row['noise']:14s} {row['run']:22s} ‖ε(t_c)‖={row['eps_tc']:.2e}  median post={row['eps_med_post']:.2e}"
+              f"  max|x−x*| post={row['err_max_post']:.2e}")
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

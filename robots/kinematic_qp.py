@@ -1,0 +1,226 @@
+"""The kinematic-control TVQP of paper §5, eq. (26)–(27), written in solvers' terms.
+
+    min  ½ q̇ᵀq̇ + ρᵀq̇        s.t.  J(q) q̇ = ẇ(t),   q⁻ ≤ q ≤ q⁺,   q̇⁻ ≤ q̇ ≤ q̇⁺        (eq. 26)
+
+maps to eq. (2) with x = q̇, H = I, ρ = ι(q − q₀), A = J, b = ẇ, C = [I; −I], d = [d⁺; −d⁻]:
+the joint-position limits enter through the velocity bounds d⁻(q) ≤ q̇ ≤ d⁺(q) of eq. (27),
+
+    d⁻ = q̇⁻                       for q ∈ [ξ₁, q⁺],      d⁻ = q̇⁻ (1 − ϱ₁(q))  for q ∈ [q⁻, ξ₁]
+    d⁺ = q̇⁺                       for q ∈ [q⁻, ξ₂],      d⁺ = q̇⁺ (1 − ϱ₂(q))  for q ∈ [ξ₂, q⁺]
+    ϱ₁(x) = sin²(½π sin²(½π (x − ξ₁)/ξ₃)),   ϱ₂(x) = sin²(½π sin²(½π (x − ξ₂)/ξ₄))
+    ξ₁ = κ₁ q⁻,  ξ₂ = κ₂ q⁺,  ξ₃ = q⁻ − ξ₁,  ξ₄ = q⁺ − ξ₂,  0 < κ₁, κ₂ < 1
+
+so the admissible velocity towards a limit falls smoothly to 0 at the limit. J is the 3×n
+position Jacobian of the end-effector frame (Pinocchio, LOCAL_WORLD_ALIGNED).
+
+Time derivatives for the ZNN-type models (eq. 7's N and σ), along the current q̇ = x:
+  Ȧ = J̇(q, q̇) (Pinocchio's frame Jacobian time variation), ρ̇ = ι q̇, ḃ = ẅ,
+  ḋ± = q̇± · (−ϱ′(q)) q̇ inside the smoothing zones (chain rule of eq. 27), 0 elsewhere; Ḣ = Ċ = 0.
+
+Choices where the paper is silent (the defaults live in ``robots.control.ExperimentConfig``):
+
+* ``limit_center`` – eq. (27)'s ξ₁ = κ₁q⁻, ξ₂ = κ₂q⁺ measure κ from 0 and assume q⁻ < 0 < q⁺.
+  The Panda's joint 4 (q ∈ [−3.07, −0.07]) breaks that (ξ₂ = κ₂q⁺ would lie *above* q⁺), and so
+  does its joint 6 (q⁻ = −0.0175). We generalise by measuring κ from a centre c:
+  ξ₁ = c + κ₁(q⁻ − c), ξ₂ = c + κ₂(q⁺ − c) (ξ₃, ξ₄ as in eq. 27). "paper": c = 0 where
+  q⁻ < 0 < q⁺ (eq. 27 literally) and c = (q⁻ + q⁺)/2 for the other joints; "midpoint":
+  c = (q⁻ + q⁺)/2 for every joint.
+* Outside [q⁻, q⁺] (possible only after a forward-Euler overshoot) ϱ is held at 1, i.e. the
+  bound towards the violated limit stays 0.
+* ``kp`` – optional position feedback b = ẇ + k_p (w − f(q)), ḃ = ẅ + k_p (ẇ − J q̇) (an
+  extension; k_p = 0 is the paper's eq. 26).
+* The singularity measure is σ_min(J), the smallest singular value of the 3×n position Jacobian,
+  from the eigenvalues of the 3×3 matrix J Jᵀ.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from solvers import Snapshot
+
+LIMIT_CENTERS = ("paper", "midpoint")
+
+
+def smoothing_zones(q_lower, q_upper, kappa1: float, kappa2: float, limit_center: str = "paper"):
+    """(ξ₁, ξ₂, ξ₃, ξ₄) of eq. (27) per joint, with the centre rule of ``limit_center``."""
+    lo = np.asarray(q_lower, dtype=np.float64)
+    hi = np.asarray(q_upper, dtype=np.float64)
+    if lo.shape != hi.shape or not np.all(hi > lo):
+        raise ValueError("joint limits must satisfy q_lower < q_upper for every joint")
+    if not (0.0 < kappa1 < 1.0):
+        raise ValueError(f"kappa1 must be in (0, 1), got {kappa1}")
+    if not (0.0 < kappa2 < 1.0):
+        raise ValueError(f"kappa2 must be in (0, 1), got {kappa2}")
+    if limit_center not in LIMIT_CENTERS:
+        raise ValueError(f"unknown limit_center {limit_center!r}; valid: {', '.join(LIMIT_CENTERS)}")
+    mid = 0.5 * (lo + hi)
+    if limit_center == "paper":
+        c = np.where((lo < 0.0) & (hi > 0.0), 0.0, mid)
+    else:
+        c = mid
+    xi1 = c + kappa1 * (lo - c)
+    xi2 = c + kappa2 * (hi - c)
+    return xi1, xi2, lo - xi1, hi - xi2
+
+
+@njit(cache=True)
+def _rho_and_slope(x, xi, xi_w):
+    """ϱ(x) = sin²(½π sin²(½π(x − ξ)/ξ_w)) of eq. (27) and dϱ/dx, for (x − ξ)/ξ_w ∈ [0, 1]."""
+    s = (x - xi) / xi_w
+    if s <= 0.0:
+        return 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0
+    u = 0.5 * math.pi * s
+    v = 0.5 * math.pi * math.sin(u) ** 2
+    val = math.sin(v) ** 2
+    # dϱ/dx = sin 2v · dv/dx,  dv/dx = ½π sin 2u · du/dx,  du/dx = ½π/ξ_w
+    slope = math.sin(2.0 * v) * 0.5 * math.pi * math.sin(2.0 * u) * 0.5 * math.pi / xi_w
+    return val, slope
+
+
+@njit(cache=True)
+def _bounds_into(q, qd, vmin, vmax, xi1, xi2, xi3, xi4, d, dd):
+    """Fill d = [d⁺; −d⁻] and ḋ (eq. 27 and its chain rule along q̇ = qd)."""
+    n = q.shape[0]
+    for i in range(n):
+        r2, g2 = _rho_and_slope(q[i], xi2[i], xi4[i])
+        d[i] = vmax[i] * (1.0 - r2)
+        dd[i] = -vmax[i] * g2 * qd[i]
+        r1, g1 = _rho_and_slope(q[i], xi1[i], xi3[i])
+        d[n + i] = -vmin[i] * (1.0 - r1)
+        dd[n + i] = vmin[i] * g1 * qd[i]
+
+
+@njit(cache=True)
+def _assemble(q, x, q0, iota, J6, dJ6, p, w, wd, wdd, kp, vmin, vmax, xi1, xi2, xi3, xi4,
+              rho, drho, A, dA, b, db, d, dd):
+    """Fill the Snapshot arrays in place. Returns σ_min(J)² (smallest eigenvalue of J Jᵀ)."""
+    n = q.shape[0]
+    for i in range(n):
+        rho[i] = iota * (q[i] - q0[i])
+        drho[i] = iota * x[i]
+    for r in range(3):
+        jx = 0.0
+        for j in range(n):
+            A[r, j] = J6[r, j]
+            dA[r, j] = dJ6[r, j]
+            jx += J6[r, j] * x[j]
+        b[r] = wd[r] + kp * (w[r] - p[r])
+        db[r] = wdd[r] + kp * (wd[r] - jx)
+    _bounds_into(q, x, vmin, vmax, xi1, xi2, xi3, xi4, d, dd)
+    # smallest eigenvalue of the symmetric 3×3 G = J Jᵀ (trigonometric method)
+    g00 = g01 = g02 = g11 = g12 = g22 = 0.0
+    for j in range(n):
+        a0, a1, a2 = J6[0, j], J6[1, j], J6[2, j]
+        g00 += a0 * a0
+        g01 += a0 * a1
+        g02 += a0 * a2
+        g11 += a1 * a1
+        g12 += a1 * a2
+        g22 += a2 * a2
+    p1 = g01 * g01 + g02 * g02 + g12 * g12
+    tr = (g00 + g11 + g22) / 3.0
+    if p1 == 0.0:
+        return min(g00, min(g11, g22))
+    p2 = (g00 - tr) ** 2 + (g11 - tr) ** 2 + (g22 - tr) ** 2 + 2.0 * p1
+    pp = math.sqrt(p2 / 6.0)
+    b00, b11, b22 = (g00 - tr) / pp, (g11 - tr) / pp, (g22 - tr) / pp
+    b01, b02, b12 = g01 / pp, g02 / pp, g12 / pp
+    detb = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02)
+    r = max(-1.0, min(1.0, detb / 2.0))
+    phi = math.acos(r) / 3.0
+    return tr + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
+
+
+class KinematicQP:
+    """Builds the eq. (26)–(27) Snapshot from (q, q̇, t) into ONE preallocated solvers.Snapshot.
+
+    Parameters
+    ----------
+    model : pinocchio.Model of the arm (nq = nv = n).
+    ee_frame_id : id of the end-effector frame in ``model``.
+    path : a :class:`robots.paths.Path` (w, ẇ, ẅ).
+    q0 : initial joint angles q₀ (ρ = ι(q − q₀)).
+    q_lower, q_upper : joint-position limits q⁻, q⁺ [rad].
+    qdot_max : joint-velocity bound, q̇± = ±qdot_max [rad/s] (scalar or (n,)).
+    iota, kappa1, kappa2, kp, limit_center : see the module docstring.
+    """
+
+    def __init__(self, model: pin.Model, ee_frame_id: int, path, q0, q_lower, q_upper,
+                 qdot_max, iota: float, kappa1: float, kappa2: float, kp: float = 0.0,
+                 limit_center: str = "paper"):
+        n = model.nv
+        if model.nq != n:
+            raise ValueError(f"the arm model must have nq == nv, got nq={model.nq}, nv={n}")
+        self.model = model
+        self.data = model.createData()
+        self.frame_id = int(ee_frame_id)
+        self.path = path
+        self.n = n
+        self.q0 = np.array(q0, dtype=np.float64).reshape(n)
+        self.q_lower = np.array(q_lower, dtype=np.float64).reshape(n)
+        self.q_upper = np.array(q_upper, dtype=np.float64).reshape(n)
+        vmax = np.broadcast_to(np.asarray(qdot_max, dtype=np.float64), (n,)).copy()
+        if not np.all(vmax > 0):
+            raise ValueError(f"qdot_max must be > 0 rad/s, got {qdot_max}")
+        if not (iota >= 0 and math.isfinite(iota)):
+            raise ValueError(f"iota must be ≥ 0, got {iota}")
+        if not (kp >= 0 and math.isfinite(kp)):
+            raise ValueError(f"kp must be ≥ 0, got {kp}")
+        self.vmax, self.vmin = vmax, -vmax
+        self.iota, self.kp = float(iota), float(kp)
+        self.xi1, self.xi2, self.xi3, self.xi4 = smoothing_zones(self.q_lower, self.q_upper, kappa1, kappa2,
+                                                                 limit_center)
+        I = np.eye(n)
+        self.snap = Snapshot(
+            H=I.copy(), rho=np.zeros(n), A=np.zeros((3, n)), b=np.zeros(3),
+            C=np.ascontiguousarray(np.vstack([I, -I])), d=np.zeros(2 * n),
+            dH=np.zeros((n, n)), drho=np.zeros(n), dA=np.zeros((3, n)), db=np.zeros(3),
+            dC=np.zeros((2 * n, n)), dd=np.zeros(2 * n))
+        self.w, self.wd, self.wdd = np.zeros(3), np.zeros(3), np.zeros(3)
+        self.p = np.zeros(3)  # f(q): end-effector position of the last update
+        self.sigma_min = 0.0  # σ_min(J) of the last update
+        self._lwa = pin.LOCAL_WORLD_ALIGNED
+
+    def update(self, q: np.ndarray, qdot: np.ndarray, t: float) -> Snapshot:
+        """Fill and return the (shared) snapshot at (q, q̇ = qdot, t); also sets p, w, σ_min."""
+        model, data, fid = self.model, self.data, self.frame_id
+        pin.computeJointJacobiansTimeVariation(model, data, q, qdot)  # FK, J and J̇ of every joint
+        self.p[:] = pin.updateFramePlacement(model, data, fid).translation
+        J6 = pin.getFrameJacobian(model, data, fid, self._lwa)
+        dJ6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)
+        self.path.eval_into(t, self.w, self.wd, self.wdd)
+        s = self.snap
+        lam = _assemble(q, qdot, self.q0, self.iota, J6, dJ6, self.p, self.w, self.wd, self.wdd, self.kp,
+                        self.vmin, self.vmax, self.xi1, self.xi2, self.xi3, self.xi4,
+                        s.rho, s.drho, s.A, s.dA, s.b, s.db, s.d, s.dd)
+        self.sigma_min = math.sqrt(lam) if lam > 0.0 else 0.0
+        return s
+
+    def velocity_bounds(self, q, qdot=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(d⁻, d⁺, ḋ⁻, ḋ⁺) of eq. (27) at q (ḋ along q̇ = qdot; zeros if None)."""
+        q = np.ascontiguousarray(q, dtype=np.float64).reshape(self.n)
+        qd = np.zeros(self.n) if qdot is None else np.ascontiguousarray(qdot, dtype=np.float64).reshape(self.n)
+        d, dd = np.zeros(2 * self.n), np.zeros(2 * self.n)
+        _bounds_into(q, qd, self.vmin, self.vmax, self.xi1, self.xi2, self.xi3, self.xi4, d, dd)
+        n = self.n
+        return -d[n:], d[:n].copy(), -dd[n:], dd[:n].copy()
+
+    def ee_position(self, q) -> np.ndarray:
+        """f(q), the end-effector position (uses a scratch Data, leaves the loop's untouched)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=np.float64))
+        return data.oMf[self.frame_id].translation.copy()
+
+    def jacobian(self, q) -> np.ndarray:
+        """J(q), the 3×n position Jacobian (scratch Data)."""
+        data = self.model.createData()
+        pin.computeJointJacobians(self.model, data, np.asarray(q, dtype=np.float64))
+        pin.updateFramePlacements(self.model, data)
+        return pin.getFrameJacobian(self.model, data, self.frame_id, self._lwa)[:3].copy()
