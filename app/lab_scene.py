@@ -130,16 +130,16 @@ class LabScene:
         look_at, position = camera_for(pts)
         for client in list(self.server.get_clients().values()):
             try:
-                client.camera.look_at = look_at
-                client.camera.position = position
+                client.camera.position = position  # (moves look_at along) ...
+                client.camera.look_at = look_at  # ... then aim
             except Exception:  # a tab closing while we write its camera
                 pass
 
 
 def camera_for(path_points: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Look at the middle between robot base (origin) and path; view from the front-right, above."""
+    """Frame the workspace: look between the robot base (origin) and the path, from front-right."""
     c = np.asarray(path_points).mean(axis=0)
-    look = np.array([0.5 * c[0], 0.5 * c[1], 0.55 * max(c[2], 0.3)])
-    reach = max(0.6, float(np.linalg.norm(c[:2])) + 0.5)
-    position = look + reach * np.array([1.1, -1.5, 0.45])
+    look = 0.65 * c + 0.35 * np.array([0.0, 0.0, 0.3])
+    reach = max(0.5, float(np.linalg.norm(c[:2])))
+    position = look + reach * np.array([1.5, -1.7, 0.8])
     return tuple(float(x) for x in look), tuple(float(x) for x in position)

@@ -15,7 +15,8 @@ exact x* from quadprog dashed), ``fig2_residuals.png`` (‖ε‖ on a log scale 
 ``table.md`` / ``table.csv`` with per-run metrics (see :func:`metrics`).
 
 ``--extras`` adds the variants used by REPRODUCTION.md to test where the §4 claims do or do not
-hold: Δt = 1e-4 s for SPTC-AN-FOZNN (α = 0.5) and SPTC-NT-ZNN, and the noise-free case with an
+hold: Δt = 1e-4 s for SPTC-AN-FOZNN (α = 0.5) and SPTC-NT-ZNN, Δt = 1e-5 s for SPTC-AN-FOZNN over
+T = 2 s, and the noise-free case with an
 explicit ζ > 0 instead of the rule's ζ = 5Δ = 0. These are parameter changes of the literal
 models, not modified models; they are written to ``extras.md`` / ``extras.csv``.
 """
@@ -52,6 +53,7 @@ class Case:
     noise: str
     params: dict = field(default_factory=dict)
     dt: float | None = None  # None → the study's --dt
+    t_end: float | None = None  # None → the study's --t-end
 
 
 def paper_cases() -> list[Case]:
@@ -73,6 +75,7 @@ def extra_cases() -> list[Case]:
     for key, _, _ in NOISE_CASES:
         for model in ("sptc-an-foznn", "sptc-nt-znn"):
             cases.append(Case(model, f"{model} dt=1e-4", key, dt=1e-4))
+        cases.append(Case("sptc-an-foznn", "sptc-an-foznn dt=1e-5 T=2", key, dt=1e-5, t_end=2.0))
     for z in (1e-3, 1e-2, 1e-1, 1.0):
         cases.append(Case("sptc-an-foznn", f"sptc-an-foznn ζ={z:g}", "none", {"zeta": z}))
         cases.append(Case("sptc-nt-znn", f"sptc-nt-znn ζ={z:g}", "none", {"zeta": z}))
@@ -132,19 +135,20 @@ def run_cases(cases: list[Case], t_end: float, dt: float, seed: int, progress: b
 
     problem = paper_eq25()
     factories = {k: f for k, _, f in NOISE_CASES}
-    x_star: dict[float, np.ndarray] = {}
+    x_star: dict[tuple[float, float], np.ndarray] = {}
     results = []
     for case in tqdm(cases, desc="runs", unit="run", disable=not progress):
         step = case.dt if case.dt is not None else dt
-        run = simulate(problem, model=case.model, dt=step, t_end=t_end, noise=factories[case.noise](), seed=seed,
+        horizon = case.t_end if case.t_end is not None else t_end
+        run = simulate(problem, model=case.model, dt=step, t_end=horizon, noise=factories[case.noise](), seed=seed,
                        **case.params)
-        if step not in x_star:
-            x_star[step] = exact_states(problem, run.t)
-        results.append((case, run, metrics(run, x_star[step], run.params.t_c)))
+        if (step, horizon) not in x_star:
+            x_star[step, horizon] = exact_states(problem, run.t)
+        results.append((case, run, metrics(run, x_star[step, horizon], run.params.t_c)))
     return results, x_star
 
 
-COLUMNS = ("noise", "run", "dt", "zeta", "eps_tc", "eps_min_pre", "eps_med_post", "eps_max_post", "eps_end",
+COLUMNS = ("noise", "run", "dt", "T", "zeta", "eps_tc", "eps_min_pre", "eps_med_post", "eps_max_post", "eps_end",
            "t_first_0.001", "t_stay_0.001", "t_first_1e-05", "t_stay_1e-05", "err_med_post", "err_max_post",
            "reduction_vs_sptc_nt_znn")
 
@@ -152,14 +156,14 @@ COLUMNS = ("noise", "run", "dt", "zeta", "eps_tc", "eps_min_pre", "eps_med_post"
 def table_rows(results) -> list[dict]:
     """One row per run; reduction_vs_sptc_nt_znn = 1 − median post-t_c ‖ε‖ / SPTC-NT-ZNN's (same noise, same dt)."""
     ref = {(c.noise, r.t[1] - r.t[0]): m["eps_med_post"] for c, r, m in results
-           if c.model == "sptc-nt-znn" and not c.params}
+           if c.model == "sptc-nt-znn" and not c.params and c.t_end is None}
     rows = []
     for c, r, m in results:
         dt = float(r.t[1] - r.t[0])
         base = ref.get((c.noise, dt))
         zeta = resolve_zeta(r.params, r.bound)[0] if "zeta" in get_spec(c.model).uses else math.nan
         rows.append({
-            "noise": dict((k, lab) for k, lab, _ in NOISE_CASES)[c.noise], "run": c.label, "dt": dt,
+            "noise": dict((k, lab) for k, lab, _ in NOISE_CASES)[c.noise], "run": c.label, "dt": dt, "T": float(r.t[-1]),
             "zeta": zeta, **m,
             "reduction_vs_sptc_nt_znn": (1.0 - m["eps_med_post"] / base) if base else math.nan,
         })
@@ -192,7 +196,8 @@ def write_tables(rows: list[dict], stem: Path) -> None:
         "reduction = 1 − median post-t_c ‖ε‖ / SPTC-NT-ZNN's.\n\n" + "\n".join(lines) + "\n")
 
 
-def plot_figures(results, x_star: dict, dt: float, out: Path) -> list[Path]:
+def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path]:
+    """Fig. 1 (states, x_star = x* on the runs' grid, dashed) and Fig. 2 (residuals) for the runs at step dt."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -213,7 +218,7 @@ def plot_figures(results, x_star: dict, dt: float, out: Path) -> list[Path]:
                 axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], lw=0.9, label=c.label)
         t = paper[0][1].t
         for i in range(2):
-            axes[i, j].plot(t, x_star[dt][:, i], "k--", lw=1.4, label="x* (quadprog)")
+            axes[i, j].plot(t, x_star[:, i], "k--", lw=1.4, label="x* (quadprog)")
             axes[i, j].set_ylabel(f"x{i + 1}")
             axes[i, j].set_ylim(-1.6, 1.6)
         axes[0, j].set_title(title)
@@ -261,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     results, x_star = run_cases(paper_cases(), a.t_end, a.dt, a.seed, not a.no_progress)
     rows = table_rows(results)
     write_tables(rows, out / "table")
-    written = plot_figures(results, x_star, a.dt, out) + [out / "table.md", out / "table.csv"]
+    written = plot_figures(results, x_star[a.dt, a.t_end], a.dt, out) + [out / "table.md", out / "table.csv"]
     if a.extras:
         ex, _ = run_cases(extra_cases(), a.t_end, a.dt, a.seed, not a.no_progress)
         write_tables(table_rows(ex), out / "extras")

@@ -58,7 +58,8 @@ class ExperimentConfig:
     robot: str = _f("panda", "robot model", ROBOTS)
     path: str = _f("heart", "end-effector path (eq. 28–30)", PATHS)
     model: str = _f("sptc-an-foznn", "neural model (or qp: exact QP by quadprog each step)", tuple(MODELS))
-    duration: float = _f(10.0, "T [s]: total time = path period (paper silent; we use 10 s)")
+    duration: float = _f(10.0, "total time [s] = T, the path period (paper silent; we use 10 s)")
+    period: float | None = _f(None, "path period T [s]; none → duration (the paper: one period per run)")
     dt: float = _f(1e-3, "forward-Euler step [s] (paper silent for §5; §4 uses 1e-3)")
     alpha: float = _f(0.5, "fractional order α (§5: 0.5)")
     t_c: float = _f(0.01, "predefined convergence time t_c [s] (§5: 0.01)")
@@ -106,6 +107,8 @@ class ExperimentConfig:
             raise ValueError(f"alpha must be in (0, 1], got {self.alpha!r}")
         if self.dt >= self.duration:
             raise ValueError(f"dt must be < duration = {self.duration} s, got dt = {self.dt}")
+        if self.period is not None and not (math.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"period must be > 0 s (or None for duration), got {self.period!r}")
         if self.zeta is not None and not (math.isfinite(self.zeta) and self.zeta >= 0):
             raise ValueError(f"zeta must be ≥ 0 (or None for the rule 5Δ), got {self.zeta!r}")
         return self
@@ -177,7 +180,8 @@ class Experiment:
                 f"[{math.degrees(self.q_lower[j]):.1f}°, {math.degrees(self.q_upper[j]):.1f}°]; "
                 f"use joint_limits='robot'")
         self.p0 = robot.fk(self.q0)
-        self.path = make_path(cfg.path, self.p0, cfg.duration, cfg.heart_scale)
+        self.period = cfg.duration if cfg.period is None else cfg.period
+        self.path = make_path(cfg.path, self.p0, self.period, cfg.heart_scale)
         self.kqp = KinematicQP(robot.model, robot.ee_frame_id, self.path, self.q0, self.q_lower, self.q_upper,
                                cfg.qdot_max, cfg.iota, cfg.kappa1, cfg.kappa2, cfg.kp, cfg.limit_center)
         self.noise = make_noise(cfg.noise, cfg.noise_amplitude)

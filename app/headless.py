@@ -1,0 +1,147 @@
+"""`python -m app --headless [flags]`: one §5 experiment (robot × path × model) without a browser.
+
+Every field of :class:`robots.control.ExperimentConfig` is a flag (generated from the dataclass:
+``--t-c 0.01``, ``--joint-limits paper``, ``--zeta none``, ``--stop-on-limit`` ...); ``--help`` lists
+them with defaults and choices. Extra flags:
+
+  --json         print one JSON object (the run's summary) instead of the readable summary
+  --plot DIR     write Figs. 3–8-style PNGs (joint angles, joint velocities, tracking error, residual)
+  --compare      also run the six Table 1 models and qp, for the residual-of-each-model figure
+
+Exit codes: 0 the run reached T within the joint limits; 1 it diverged, hit a singular pose, left
+the joint limits, became infeasible or the path was out of reach; 2 a usage error (unknown name,
+out-of-range value, dt ≥ t_c, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import MISSING, fields
+
+from robots.control import Experiment, ExperimentConfig
+
+
+def _none_or(conv):
+    def parse(text: str):
+        if text.strip().lower() in ("none", "null", ""):
+            return None
+        return conv(text)
+
+    parse.__name__ = conv.__name__
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser, generated from ExperimentConfig's fields (plus --json, --plot, --compare)."""
+    ap = argparse.ArgumentParser(
+        prog="python -m app --headless",
+        description="Run one §5 kinematic-control experiment (paper eq. 26–30) without a browser.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    g = ap.add_argument_group("experiment (robots.control.ExperimentConfig)")
+    for f in fields(ExperimentConfig):
+        names = ["--" + f.name.replace("_", "-")]
+        if "_" in f.name:
+            names.append("--" + f.name)
+        default = f.default if f.default is not MISSING else None
+        help_ = f.metadata.get("help", "")
+        typ = str(f.type).replace(" ", "")
+        kw = dict(dest=f.name, default=default, help=help_)
+        if typ.startswith("bool"):
+            g.add_argument(*names, action=argparse.BooleanOptionalAction, **kw)
+            continue
+        conv = {"str": str, "float": float, "int": int}[typ.split("|")[0]]
+        if "None" in typ:
+            conv = _none_or(conv)
+        if "choices" in f.metadata:
+            kw["choices"] = f.metadata["choices"]
+        g.add_argument(*names, type=conv, metavar=f.name.upper() if "choices" not in kw else None, **kw)
+    o = ap.add_argument_group("output")
+    o.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    o.add_argument("--plot", metavar="DIR", default=None, help="write Figs. 3–8-style PNGs into DIR")
+    o.add_argument("--compare", action="store_true",
+                   help="also run the Table 1 models and qp (residual of each model; with --plot a figure)")
+    return ap
+
+
+def config_from_args(ns: argparse.Namespace) -> ExperimentConfig:
+    return ExperimentConfig(**{f.name: getattr(ns, f.name) for f in fields(ExperimentConfig)})
+
+
+def _clean(obj):
+    """JSON-safe: NaN/inf → None."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def format_summary(s: dict) -> str:
+    def g(key, unit="", fmt=".3g"):
+        v = s.get(key)
+        return "n/a" if v is None else f"{v:{fmt}}{unit}"
+
+    lines = [
+        f"{s['robot']} / {s['path']} / {s['model']}  ({s['robot_source']})",
+        f"  status                   {s['status']}: {s['message']}",
+        f"  tracking error  max      {g('max_tracking_error_m', ' m')}",
+        f"                  rms      {g('rms_tracking_error_m', ' m')}",
+        f"                  final    {g('final_tracking_error_m', ' m')}",
+        f"  residual median (t≥t_c)  {g('median_residual_after_tc')}",
+        f"  joint-limit violation    {g('max_joint_limit_violation_rad', ' rad')}",
+        f"  ‖q(T) − q₀‖              {g('return_to_start_error_rad', ' rad')}",
+        f"  max |q̇|                  {g('max_abs_qdot_rad_s', ' rad/s')}",
+        f"  min σ_min(J)             {g('min_sigma_min_J', ' m/rad')}",
+        f"  steps                    {s['steps']} ({g('steps_per_second', ' steps/s', '.0f')})",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        ns = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2): argparse already printed
+        return int(exc.code or 0)
+    cfg = config_from_args(ns)
+    try:
+        ex = Experiment(cfg)
+    except ValueError as exc:
+        if ns.json:
+            print(json.dumps(_clean({"status": "error", "message": str(exc), "diverged": False,
+                                     "config": cfg.to_dict()})))
+        else:
+            print(f"error: {exc}", file=sys.stderr)
+        return 2
+    result = ex.run(progress=not ns.json)
+    summary = result.summary()
+    compare = {}
+    if ns.compare:
+        from app.study_robots import compare_models
+
+        compare = compare_models(cfg, ex.robot, progress=not ns.json)
+        compare[cfg.model] = result
+        summary["compare"] = {m: {k: r.summary()[k] for k in ("status", "max_tracking_error_m",
+                                                              "median_residual_after_tc",
+                                                              "max_joint_limit_violation_rad")}
+                              for m, r in compare.items()}
+    if ns.plot:
+        from app.study_robots import plot_experiment
+
+        summary["figures"] = [str(p) for p in plot_experiment(result, ns.plot, compare or None)]
+    if ns.json:
+        print(json.dumps(_clean(summary)))
+    else:
+        print(format_summary(summary))
+        for m, c in summary.get("compare", {}).items():
+            print(f"  compare {m:14s} {c['status']:9s} max err {c['max_tracking_error_m']} "
+                  f"median residual {c['median_residual_after_tc']}")
+        for p in summary.get("figures", []):
+            print(f"  wrote {p}")
+    return 0 if result.status == "done" else 1

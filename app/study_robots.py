@@ -1,0 +1,208 @@
+"""§5 study: 2 robots × 3 paths × (the six Table 1 models + qp), headless.
+
+    python -m app.study_robots [--out out/robots] [--duration 10] [--dt 1e-3] [--robots panda rizon4]
+                               [--paths heart lissajous five-petal] [--models ...] [--set kp=5 ...]
+
+Writes ``results.md`` and ``results.csv`` (one row per run: the summary of
+:meth:`robots.control.ExperimentResult.summary`) and, per robot × path, Figs. 3–8-style PNGs:
+joint angles, joint velocities and tracking error of SPTC-AN-FOZNN, and the residual of every model.
+Every parameter not set here keeps the default of :class:`robots.control.ExperimentConfig`
+(the paper's §5 preset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from dataclasses import fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from robots.control import Experiment, ExperimentConfig, ExperimentResult
+from robots.loading import ROBOTS, load_robot
+from robots.paths import PATHS
+from solvers import MODELS, TABLE1
+
+STUDY_MODELS = TABLE1 + ("qp",)
+COLUMNS = ("robot", "path", "model", "status", "max_tracking_error_m", "rms_tracking_error_m",
+           "final_tracking_error_m", "median_residual_after_tc", "max_joint_limit_violation_rad",
+           "return_to_start_error_rad", "max_abs_qdot_rad_s", "steps_per_second", "message")
+
+
+def compare_models(cfg: ExperimentConfig, robot=None, models=STUDY_MODELS, progress: bool = False
+                   ) -> dict[str, ExperimentResult]:
+    """Run ``cfg`` with every model of ``models`` except cfg.model. Returns {model: result}."""
+    out = {}
+    for m in models:
+        if m == cfg.model:
+            continue
+        ex = Experiment(replace(cfg, model=m), robot)
+        out[m] = ex.run(progress=progress)
+    return out
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_experiment(result: ExperimentResult, out_dir, others: dict[str, ExperimentResult] | None = None,
+                    prefix: str | None = None) -> list[Path]:
+    """Figs. 3–8 (d)–(g): joint angles, joint velocities, |tracking error| per axis, residuals."""
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = result.config
+    prefix = prefix or f"{cfg.robot}_{cfg.path}_{cfg.model}"
+    v = result.valid
+    t = result.t[v]
+    paths = []
+
+    def save(fig, name):
+        p = out / f"{prefix}_{name}.png"
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+
+    title = f"{cfg.robot}, {cfg.path}, {cfg.model} ({result.status})"
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for j in range(result.q.shape[1]):
+        ax.plot(t, result.q[v, j], label=f"q{j + 1}")
+    ax.set(xlabel="t [s]", ylabel="joint angle [rad]", title=title)
+    ax.legend(ncol=4, fontsize=7)
+    save(fig, "joint_angles")
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for j in range(result.qdot.shape[1]):
+        ax.plot(t, result.qdot[v, j], label=f"q̇{j + 1}")
+    ax.axhline(cfg.qdot_max, color="k", lw=0.6, ls="--")
+    ax.axhline(-cfg.qdot_max, color="k", lw=0.6, ls="--")
+    ax.set(xlabel="t [s]", ylabel="joint velocity [rad/s]", title=title)
+    ax.legend(ncol=4, fontsize=7)
+    save(fig, "joint_velocities")
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    err = np.abs(result.tracking_error[v])
+    for i, axis in enumerate("xyz"):
+        ax.semilogy(t, np.maximum(err[:, i], 1e-12), label=f"|e_{axis}|")
+    ax.set(xlabel="t [s]", ylabel="absolute tracking error [m]", title=title)
+    ax.legend(fontsize=7)
+    save(fig, "tracking_error")
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    runs = {cfg.model: result}
+    if others:
+        runs.update(others)
+    for m, r in runs.items():
+        vv = r.valid & np.isfinite(r.residual)
+        ax.semilogy(r.t[vv], np.maximum(r.residual[vv], 1e-12), label=f"{m} ({r.status})", lw=0.8)
+    ax.axvline(cfg.t_c, color="k", lw=0.6, ls=":")
+    ax.set(xlabel="t [s]", ylabel="residual ‖ε(y, t)‖", title=f"{cfg.robot}, {cfg.path}: residuals")
+    ax.legend(fontsize=6)
+    save(fig, "residuals")
+    return paths
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return "n/a" if v is None else str(v)
+
+
+def write_tables(rows: list[dict], out: Path) -> tuple[Path, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = out / "results.csv", out / "results.md"
+    with open(csv_path, "w", newline="") as fh:
+        wr = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+        wr.writeheader()
+        for r in rows:
+            wr.writerow({k: r.get(k) for k in COLUMNS})
+    short = COLUMNS[:-1]
+    lines = ["| " + " | ".join(short) + " |", "|" + "---|" * len(short)]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r.get(k)) for k in short) + " |")
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def _parse_set(items: list[str]) -> dict:
+    known = {f.name: f for f in fields(ExperimentConfig)}
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ValueError(f"--set expects NAME=VALUE, got {it!r}")
+        k, val = it.split("=", 1)
+        if k not in known:
+            raise ValueError(f"unknown parameter {k!r}; valid: {', '.join(known)}")
+        typ = str(known[k].type)
+        if val.lower() == "none":
+            out[k] = None
+        elif typ.startswith("bool"):
+            out[k] = val.lower() in ("1", "true", "yes")
+        elif typ.startswith("int"):
+            out[k] = int(val)
+        elif typ.startswith("float"):
+            out[k] = float(val)
+        else:
+            out[k] = val
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m app.study_robots", description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="out/robots")
+    ap.add_argument("--duration", type=float, default=ExperimentConfig.duration)
+    ap.add_argument("--dt", type=float, default=ExperimentConfig.dt)
+    ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=ROBOTS)
+    ap.add_argument("--paths", nargs="+", default=list(PATHS), choices=PATHS)
+    ap.add_argument("--models", nargs="+", default=list(STUDY_MODELS), choices=tuple(MODELS))
+    ap.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
+                    help="any other ExperimentConfig field, e.g. kp=5 zeta=20")
+    ap.add_argument("--no-plots", action="store_true")
+    ns = ap.parse_args(argv)
+    from tqdm import tqdm
+
+    try:
+        extra = _parse_set(ns.set)
+        base = ExperimentConfig(duration=ns.duration, dt=ns.dt, **extra).validate()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(ns.out)
+    rows = []
+    grid = [(r, p) for r in ns.robots for p in ns.paths]
+    bar = tqdm(total=len(grid) * len(ns.models), desc="§5 study", unit="run")
+    for robot_name in ns.robots:
+        robot = load_robot(robot_name, offline=base.offline)
+        for path in ns.paths:
+            results = {}
+            for m in ns.models:
+                cfg = replace(base, robot=robot_name, path=path, model=m)
+                results[m] = Experiment(cfg, robot).run()
+                s = results[m].summary()
+                rows.append(s)
+                bar.set_postfix_str(f"{robot_name}/{path}/{m}: {s['status']}")
+                bar.update(1)
+            if not ns.no_plots:
+                main_model = "sptc-an-foznn" if "sptc-an-foznn" in results else ns.models[0]
+                others = {m: r for m, r in results.items() if m != main_model}
+                plot_experiment(results[main_model], out / "figures", others, prefix=f"{robot_name}_{path}")
+    bar.close()
+    write_tables(rows, out)
+    (out / "results.json").write_text(json.dumps(rows, indent=1, default=str))
+    print((out / "results.md").read_text())
+    print(f"wrote {out / 'results.md'}, {out / 'results.csv'}, {out / 'results.json'}"
+          + ("" if ns.no_plots else f", figures in {out / 'figures'}"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""`python -m app --headless`: JSON keys, exit codes, errors naming choices."""
+
+import json
+
+import pytest
+
+from app.headless import build_parser, main
+from robots.control import ExperimentConfig
+
+KEYS = ("max_tracking_error_m", "rms_tracking_error_m", "final_tracking_error_m", "median_residual_after_tc",
+        "max_joint_limit_violation_rad", "return_to_start_error_rad", "steps_per_second", "diverged",
+        "status", "message", "robot_source", "config")
+
+
+@pytest.fixture(autouse=True)
+def offline(monkeypatch):
+    monkeypatch.setenv("TVQP_OFFLINE", "1")
+
+
+def run_json(capsys, *args):
+    code = main(list(args) + ["--json"])
+    out = capsys.readouterr().out.strip().splitlines()
+    return code, json.loads(out[-1])
+
+
+def test_json_keys_done(capsys):
+    code, s = run_json(capsys, "--robot", "rizon4", "--path", "heart", "--model", "qp", "--duration", "1", "--period", "10")
+    assert code == 0
+    for k in KEYS:
+        assert k in s
+    assert s["status"] == "done" and s["diverged"] is False
+    assert s["config"]["robot"] == "rizon4" and s["config"]["duration"] == 1.0
+    assert s["max_joint_limit_violation_rad"] == 0.0
+    assert s["max_tracking_error_m"] < 1e-3
+
+
+def test_every_config_field_is_a_flag():
+    ap = build_parser()
+    dests = {a.dest for a in ap._actions}
+    for name in ExperimentConfig.__dataclass_fields__:
+        assert name in dests
+    ns = ap.parse_args(["--t-c", "0.02", "--zeta", "none", "--joint-limits", "paper", "--stop-on-limit"])
+    assert ns.t_c == 0.02 and ns.zeta is None and ns.joint_limits == "paper" and ns.stop_on_limit is True
+
+
+def test_help_lists_defaults_and_choices(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "five-petal" in out and "rizon4" in out and "sptc-an-foznn" in out and "default: 0.65" in out
+
+
+def test_diverged_run_exit_code(capsys):
+    code, s = run_json(capsys, "--duration", "0.1", "--period", "10")  # paper preset sptc-an-foznn: blows up after t_c
+    assert code == 1 and s["diverged"] is True and s["status"] == "diverged" and s["message"]
+
+
+def test_dt_too_large_for_tc(capsys):
+    code, s = run_json(capsys, "--dt", "0.02", "--t-c", "0.01")
+    assert code == 2 and s["status"] == "error" and "t_c" in s["message"]
+
+
+def test_unreachable_path(capsys):
+    code, s = run_json(capsys, "--heart-scale", "3")
+    assert code == 1 and s["status"] == "unreachable" and "reach" in s["message"]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--robot", "ur5"], "rizon4"), (["--path", "circle"], "lissajous"), (["--model", "foo"], "sptc-an-foznn"),
+])
+def test_bad_names_exit_2(capsys, args, needle):
+    assert main(args) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_out_of_range_value_exit_2(capsys):
+    assert main(["--kappa1", "2"]) == 2
+    assert "kappa1" in capsys.readouterr().err
+
+
+def test_readable_summary_and_plots(capsys, tmp_path):
+    code = main(["--robot", "rizon4", "--model", "qp", "--duration", "0.5", "--period", "10", "--plot", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0 and "tracking error" in out and "status" in out
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 4 and any("residuals" in p for p in pngs)
