@@ -26,7 +26,7 @@ MODEL_COLORS: dict[str, tuple[int, int, int]] = {
 }
 PATH_COLOR = (40, 70, 200)
 TARGET_COLOR = (250, 200, 0)
-GHOST_OPACITY = 0.35
+GHOST_OPACITY = float(__import__("os").environ.get("GHOST_OPACITY", "0.35"))
 TRAIL_SEGMENTS = 300
 
 

@@ -167,7 +167,7 @@ def resolve(spec: ModelSpec, params: ModelParams, bound: float, dt: float) -> np
 
 
 # Status codes returned by the kernel.
-OK, SINGULAR, NONFINITE = 0, 1, 2
+OK, SINGULAR, NONFINITE, LIMIT = 0, 1, 2, 3
 
 
 @njit(cache=True)
@@ -295,18 +295,24 @@ def model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
 
 @njit(cache=True)
 def euler_step(kind, t, dt, H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, y_prev, delta, prm,
-               eps, M, dedt, g, ydot):
-    """One forward-Euler step y ← y + dt·ẏ of model ``kind``. Returns (status, ‖ε(y_k, t_k)‖)."""
+               eps, M, dedt, g, ydot, limit):
+    """One forward-Euler step y ← y + dt·ẏ of model ``kind``. Returns (status, ‖ε(y_k, t_k)‖).
+
+    Status LIMIT: some |y_i| exceeds ``limit`` after the step (the stepper's state_limit).
+    """
     res = kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, prm[P_TAU], eps, M, dedt)
     status = model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, ydot)
     if status != OK:
         return status, res
     size = y.shape[0]
+    big = 0.0
     for i in range(size):
         y_prev[i] = y[i]
         v = y[i] + dt * ydot[i]
         if not math.isfinite(v):
             return NONFINITE, res
         y[i] = v
+        big = max(big, abs(v))
+    if big > limit:
+        return LIMIT, res
     return OK, res
-

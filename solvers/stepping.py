@@ -120,13 +120,9 @@ class Stepper:
             status, res = _m.euler_step(
                 self.spec.kind, t, self.dt, snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d,
                 snap.dH, snap.drho, snap.dA, snap.db, snap.dC, snap.dd, self.y, self.y_prev, delta,
-                self.prm, b.eps, b.M, b.dedt, self._g, self._ydot)
+                self.prm, b.eps, b.M, b.dedt, self._g, self._ydot, self.state_limit)
             if status != _m.OK:
                 self._fail(status, t)
-            if np.abs(self.y).max() > self.state_limit:
-                raise DivergenceError(
-                    f"{self.model} diverged at t = {t:.6g} s (step {self.k}): |y| exceeded "
-                    f"state_limit = {self.state_limit:g}", self.model, t, self.k)
         self.k += 1
         return res
 
@@ -144,6 +140,10 @@ class Stepper:
         return evaluate(snap, self.y, self.params.tau, self.buf)[3]
 
     def _fail(self, status: int, t: float):
+        if status == _m.LIMIT:
+            raise DivergenceError(
+                f"{self.model} diverged at t = {t:.6g} s (step {self.k}): |y| exceeded "
+                f"state_limit = {self.state_limit:g}", self.model, t, self.k)
         if status == _m.SINGULAR:
             raise SingularMatrixError(
                 f"{self.model}: M(t) is singular or ill-conditioned at t = {t:.6g} s (step {self.k}); "
