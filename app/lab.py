@@ -345,8 +345,10 @@ class Lab:
                     self.history = History(models, nq=len(robot.q_home),
                                            capacity=self.history_capacity)
                     series = self._series()
-                    self.plot_res.series = series
-                    self.plot_err.series = series
+                    empty = (np.zeros(2), *[np.zeros(2)] * len(models))
+                    for plot in (self.plot_res, self.plot_err):  # series and data change together
+                        plot.data = empty
+                        plot.series = series
                 if new_path:
                     pts = self._path_points(exps[0])
                     self.scene.set_path(pts)

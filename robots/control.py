@@ -65,6 +65,8 @@ class ExperimentConfig:
     t_c: float = _f(0.01, "predefined convergence time t_c [s] (§5: 0.01)")
     gamma: float = _f(2.0, "gain γ (§4: 2; §5 silent)")
     zeta: float | None = _f(None, "ζ of the anti-noise models; none → the rule ζ = 5Δ (§4)")
+    euler_clamp: bool = _f(False, "NOT the paper: overshoot-free Euler step of the ZNN activations "
+                           "(solvers.params, euler_clamp); false = the literal model")
     noise: str = _f("cos+white", "noise δ(t) kind (§5: cos t + n̄(t))", NOISE_KINDS)
     noise_amplitude: float = _f(1.0, "noise amplitude (§5: 1 → δ = cos t + n̄(t), Δ = 2)")
     seed: int = _f(0, "seed of the white noise")
@@ -115,7 +117,8 @@ class ExperimentConfig:
 
     def model_params(self) -> ModelParams:
         """The solver parameters (γ, t_c, α, ζ) in solvers' one home; the rest keep §4's values."""
-        return ModelParams(gamma=self.gamma, t_c=self.t_c, alpha=self.alpha, zeta=self.zeta)
+        return ModelParams(gamma=self.gamma, t_c=self.t_c, alpha=self.alpha, zeta=self.zeta,
+                           euler_clamp=self.euler_clamp)
 
     @property
     def steps(self) -> int:

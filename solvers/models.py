@@ -50,7 +50,7 @@ class ModelSpec:
     source: str  # where in the paper
 
 
-_COMMON = {"tau"}
+_COMMON = {"tau", "euler_clamp"}
 MODELS: dict[str, ModelSpec] = {
     s.name: s
     for s in (
@@ -87,7 +87,7 @@ def get_spec(model: str) -> ModelSpec:
 
 # Layout of the resolved parameter vector handed to the numba kernel.
 (P_GAMMA, P_TC, P_ALPHA, P_P, P_KAPPA, P_ZETA, P_G2, P_G3, P_XI, P_TP, P_FO_EPS, P_FO_ALPHA,
- P_FO_GINV, P_PTC_ALPHA, P_TFLOOR, P_PRAGNN_K, P_TAU, P_SIZE) = range(18)
+ P_FO_GINV, P_PTC_ALPHA, P_TFLOOR, P_PRAGNN_K, P_TAU, P_CLAMP, P_SIZE) = range(19)
 
 
 def _in_open01(name, v):
@@ -163,6 +163,7 @@ def resolve(spec: ModelSpec, params: ModelParams, bound: float, dt: float) -> np
     prm[P_TFLOOR] = params.t_floor if params.t_floor is not None else dt
     prm[P_PRAGNN_K] = float(PRAGNN_K_MODES.index(params.pragnn_k)) if params.pragnn_k in PRAGNN_K_MODES else 0.0
     prm[P_TAU] = params.tau
+    prm[P_CLAMP] = 1.0 if params.euler_clamp else 0.0
     return prm
 
 
@@ -278,6 +279,11 @@ def model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
             sat = (prm[P_ZETA] + gt * ne * ne / (gap * gap)) * unit
             for i in range(size):
                 g[i] = (lin + sat) * eps[i]
+    if prm[P_CLAMP] != 0.0:  # not the paper: overshoot-free Euler step (solvers.params, euler_clamp)
+        for i in range(size):
+            e = eps[i]
+            if e * g[i] > 0.0 and dt * abs(g[i]) > abs(e):
+                g[i] = e / dt
     rhs = np.empty(size)
     for i in range(size):
         rhs[i] = -dedt[i] - g[i] + delta[i]

@@ -25,6 +25,13 @@ Choices where the paper is silent (all parameters, all documented here and nowhe
   undefined; we use its limit ζ → 0⁺, t_p = t_c.
 * ζ > Δ is required (ValueError) for the anti-noise models (PRAGNN, SPTC-NT-ZNN, SPTC-AN-FOZNN)
   whenever Δ > 0. With Δ = 0, ζ ≥ 0 is allowed (the noise-free case of the rule ζ = 5Δ).
+* ``euler_clamp`` – NOT IN THE PAPER, an improvement of ours, off by default (the literal model).
+  Forward Euler on the stiff activations (the γ‖x‖²/(t_c − t)² term near t_c, and ζ·x/‖x‖ after
+  it) overshoots: one step can move ε_i past zero by more than |ε_i| and the run diverges (§4
+  noise-free, §5 at t_c = 0.01 s). With ``euler_clamp=True`` the ZNN-type models limit each
+  component of the activation so that one step removes at most ε_i:
+  if ε_i·g_i > 0 and dt·|g_i| > |ε_i| then g_i ← ε_i/dt (g = γ(t)Φ(ε)). The continuous-time model
+  is unchanged; only its discretisation is made overshoot-free (a dead-beat limit).
 * Noise in the gradient-type models (GNN, FO-GNN, PRAGNN, NIFZNN), whose formulation is explicit
   in ẏ, enters additively on the state derivative: ẏ = (model) + δ(t). In the ZNN-type models it
   enters as eq. (8) / eq. (12) say: M ẏ = −N y − σ − γ(t)Φ(ε) + δ(t).
@@ -57,6 +64,7 @@ class ModelParams:
     ptc_foznn_alpha: float | None = None  # PTC-FOZNN order; None → alpha (paper silent)
     pragnn_k: str = "constant"  # PRAGNN k(t): "constant" (k = γ) or "prescribed" (paper silent)
     t_floor: float | None = None  # t^{α−1} evaluated at max(t, t_floor); None → dt
+    euler_clamp: bool = False  # NOT the paper: overshoot-free Euler step of the activation (see above)
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
