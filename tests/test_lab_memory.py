@@ -29,9 +29,9 @@ def free_port() -> int:
 @pytest.fixture()
 def lab():
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    # duration 1 s → the runs finish and loop many times; a small history so it wraps too
-    cfg = ExperimentConfig(model="qp", duration=1.0)
-    lab = Lab(server, cfg, ["qp", "znn"], history_capacity=100)  # < samples per run (~145)
+    # duration 3 s → the runs finish and loop many times; a small history so it wraps too
+    cfg = ExperimentConfig(model="qp", duration=3.0)
+    lab = Lab(server, cfg, ["qp", "znn"], history_capacity=100)  # < samples per run (~345)
     lab.loop_hold = 0.1
     yield lab
     server.stop()
