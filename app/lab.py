@@ -110,7 +110,8 @@ class Lab:
     def __init__(self, server: viser.ViserServer, config: ExperimentConfig | None = None,
                  models: list[str] | None = None, *, speed: str = "1×", loop: bool = True,
                  playing: bool = True, push_hz: float = 30.0, step_budget: float = 0.7,
-                 debounce: float = 0.25, history_capacity: int = 20000, offline: bool | None = True):
+                 debounce: float = 0.25, history_capacity: int = 20000, offline: bool | None = True,
+                 plots_expanded: bool = True):
         self.server = server
         self.base_config = config or ExperimentConfig()
         self.offline = offline
@@ -122,7 +123,10 @@ class Lab:
         self.playing = playing
         self.runs: list[Run] = []
         self.run_id = 0  # increments at every (re)start
-        self.pushes = 0
+        self.pushes = 0  # frames actually sent (a frame with nothing new is not sent)
+        self.frames = 0  # update() calls
+        self._version = 0  # bumped by every change worth showing
+        self._pushed_version = -1
         self.clients_seen = 0
         self.total_steps = 0  # solver steps, summed over the side-by-side runs
         self.warning = ""
@@ -144,6 +148,7 @@ class Lab:
         self.last_replay: Path | None = None
 
         self.scene = LabScene(server)
+        self._plots_expanded = plots_expanded
         self._build_gui(self.base_config, models or [self.base_config.model], speed, loop)
         self.apply_settings(force=True)
         server.on_client_connect(self._on_connect)
@@ -168,7 +173,7 @@ class Lab:
             self.dd_robot = gui.add_dropdown("Robot", ROBOTS, initial_value=cfg.robot)
             self.dd_path = gui.add_dropdown("Path", PATHS, initial_value=cfg.path)
             self.dd_model = gui.add_dropdown("Model", LAB_MODELS, initial_value=cfg.model)
-        with gui.add_folder("Plots"):
+        with gui.add_folder("Plots", expand_by_default=self._plots_expanded):
             self.plot_res = self._add_log_plot("log₁₀ ‖ε(t)‖")
             self.plot_err = self._add_log_plot("log₁₀ tracking error ‖p − w‖ [m]")
             self.plot_q = gui.add_uplot(
@@ -251,6 +256,7 @@ class Lab:
     def toggle_play(self) -> None:
         with self.lock:
             self.playing = not self.playing
+            self._version += 1
             self.btn_play.label = "Pause" if self.playing else "Play"
             self._last_update = None
 
@@ -370,6 +376,7 @@ class Lab:
         return make_path(c.path, exp.robot.fk(exp.robot.q_home), c.duration, c.heart_scale).points(400)
 
     def _clear_traces(self) -> None:
+        self._version += 1
         self._stopped_at = None
         self.history.clear()
         for arm in self.scene.arms:
@@ -389,6 +396,7 @@ class Lab:
 
     def _record(self) -> None:
         """Append one history row (all runs at the same simulated time) and extend the trails."""
+        self._version += 1
         if not self.runs or all(r.exp.k == 0 for r in self.runs):
             return  # nothing to plot before the first step (ε is first evaluated by a step)
         live = [r for r in self.runs if r.active]
@@ -450,6 +458,7 @@ class Lab:
     def update(self, now: float | None = None) -> None:
         """One frame: apply pending settings, step the runs, push scene + plots + readouts."""
         now = time.monotonic() if now is None else now
+        self.frames += 1
         if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
             self.apply_settings()
         with self.lock:
@@ -476,13 +485,16 @@ class Lab:
                     self._clear_traces()
                     self.run_id += 1
             self.push()
+            if self._replay is not None:
+                self._replay_frame()
 
     # ------------------------------------------------------------ push
 
-    def push(self) -> None:
-        """Send one frame (batched with server.atomic())."""
-        if not self.runs:
+    def push(self, force: bool = False) -> None:
+        """Send one frame (batched with server.atomic()) if anything changed since the last one."""
+        if not self.runs or (self._version == self._pushed_version and not force):
             return
+        self._pushed_version = self._version
         view = self.history.view(PLOT_POINTS)
         with self.server.atomic():
             r0 = self.runs[0].exp
@@ -505,8 +517,6 @@ class Lab:
             self.tx_res.value = f"{float(r0.residual):.3e}"
             self._push_tables()
         self.pushes += 1
-        if self._replay is not None:
-            self._replay_frame()
 
     def _push_tables(self) -> None:
         c = self.config

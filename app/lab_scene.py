@@ -8,6 +8,8 @@ size stays constant) and a small sphere at its end effector; one sphere marks th
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import viser
 from viser.extras import ViserUrdf
@@ -70,6 +72,7 @@ class ArmView:
 
     def __init__(self, server: viser.ViserServer, robot, model: str, index: int, ghost: bool):
         self.model = model
+        self.ghost = ghost
         color = model_color(model)
         root = f"/arms/a{index}"
         override = None if not ghost else (*(c / 255 for c in color), GHOST_OPACITY)
@@ -82,6 +85,17 @@ class ArmView:
         self.ee = server.scene.add_icosphere(f"/ee/e{index}", radius=0.006, color=color,
                                              subdivisions=2, cast_shadow=False)
 
+    def reusable_for(self, robot, model: str, index: int) -> bool:
+        """Same robot and meshes (the first arm has the robot's own colours for any model)."""
+        return self.robot is robot and (not self.ghost or self.model == model) and self.ghost == (index > 0)
+
+    def recolor(self, model: str) -> None:
+        self.model = model
+        color = model_color(model)
+        self.trail_handle.colors = np.broadcast_to(np.array(color, dtype=np.uint8),
+                                                   self.trail_handle.points.shape).copy()
+        self.ee.color = color
+
     def show(self, q: np.ndarray, p: np.ndarray) -> None:
         if np.all(np.isfinite(q)):
             self.urdf.update_cfg(self.robot.urdf_cfg(q))
@@ -90,7 +104,9 @@ class ArmView:
             self.ee.position = tuple(float(x) for x in p)
 
     def remove(self) -> None:
-        self.urdf.remove()
+        with warnings.catch_warnings():  # ViserUrdf.remove() removes meshes under removed frames
+            warnings.simplefilter("ignore", UserWarning)
+            self.urdf.remove()
         self.trail_handle.remove()
         self.ee.remove()
 
@@ -109,9 +125,21 @@ class LabScene:
                                                  subdivisions=2, cast_shadow=False)
 
     def rebuild(self, robot, models: list[str]) -> None:
-        for arm in self.arms:
-            arm.remove()
-        self.arms = [ArmView(self.server, robot, m, j, ghost=j > 0) for j, m in enumerate(models)]
+        """One arm per model; arms whose meshes fit are kept (re-sending meshes is slow)."""
+        arms = []
+        for j, m in enumerate(models):
+            old = self.arms[j] if j < len(self.arms) else None
+            if old is not None and old.reusable_for(robot, m, j):
+                old.recolor(m)
+                old.trail.clear()
+                arms.append(old)
+            else:
+                if old is not None:
+                    old.remove()
+                arms.append(ArmView(self.server, robot, m, j, ghost=j > 0))
+        for old in self.arms[len(models):]:
+            old.remove()
+        self.arms = arms
 
     def set_path(self, points: np.ndarray) -> None:
         """The whole target curve as a closed polyline; frames the camera on the workspace."""
