@@ -11,6 +11,8 @@ Structure (so that the update logic runs without a browser or a thread):
   ``Lab.update()`` steps the experiments (``Experiment.step_many``, the same stepping code as the
   headless command) and pushes one frame to the scene and the plots inside ``server.atomic()``.
 * :class:`LabLoop` is the background thread that calls ``Lab.update()`` at ``push_hz`` (30 Hz).
+  A frame with nothing new (paused, or every run stopped) is not sent, so an idle lab costs
+  neither CPU nor browser redraws.
 
 Pacing (choice): the solver is real-time paced with a speed factor (the "speed" dropdown: simulated
 seconds per wall second; "max" = as fast as the CPU allows). Within each 1/push_hz frame the
@@ -21,7 +23,13 @@ All side-by-side runs advance in lockstep (the same simulated time).
 GUI callbacks never touch the experiments: they only mark the settings dirty; the loop applies a
 change at its next frame once the controls have been still for ``debounce`` seconds (slider spam
 collapses into one restart). Invalid settings (a ValueError from ExperimentConfig/Experiment, e.g.
-ζ ≤ Δ) show a warning and keep the previous run going.
+ζ ≤ Δ) show a warning and keep the previous run going; settings that run but are suspicious
+(dt ≥ t_c for a model without t_c) run with a warning. Every tab sees the same run: the scene and
+the GUI are server-global. Robots load offline-first (``TVQP_OFFLINE`` respected when set;
+``--online`` tries robot_descriptions first), so the lab starts with no network.
+
+Plots: ‖ε(t)‖ and ‖p − w‖ are drawn as log₁₀ values on a linear axis (uPlot's own log axis labels
+ticks below 1e-3 as "0"); every series is decimated to PLOT_POINTS from a fixed-size History.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ import copy
 import dataclasses
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -146,6 +155,7 @@ class Lab:
         self.loop_hold = 2.0  # [s] of wall time the final state stays on screen before looping
         self._path_name: str | None = None
         self.last_replay: Path | None = None
+        self.last_change: dict = {}
 
         self.scene = LabScene(server)
         self._plots_expanded = plots_expanded
@@ -191,19 +201,21 @@ class Lab:
             self.tx_res = gui.add_text("‖ε‖", "", disabled=True)
             self.md_runs = gui.add_markdown("")
         with gui.add_folder("Side by side", expand_by_default=False):
+            self.cb_ghosts = gui.add_checkbox("Show ghost arms", True,
+                                              hint="translucent arms of the other models")
             gui.add_markdown("Also run (same robot, path, noise):")
             self.cb_models = {m: gui.add_checkbox(m, m in models[1:]) for m in LAB_MODELS}
         with gui.add_folder("Parameters", expand_by_default=True):
-            self.sl_alpha = gui.add_slider("α", 0.05, 1.0, 0.05, cfg.alpha)
-            self.nb_tc = gui.add_number("t_c [s]", cfg.t_c, min=1e-4, max=100.0, step=1e-4)
-            self.nb_gamma = gui.add_number("γ", cfg.gamma, min=1e-6, step=0.1)
+            self.sl_alpha = gui.add_slider("α", min(0.05, cfg.alpha), 1.0, 0.05, cfg.alpha)
+            self.nb_tc = gui.add_number("t_c [s]", cfg.t_c, min=1e-9, step=1e-4)
+            self.nb_gamma = gui.add_number("γ", cfg.gamma, min=1e-12, step=0.1)
             self.cb_zeta_rule = gui.add_checkbox("ζ = 5Δ (paper rule)", cfg.zeta is None)
             self.nb_zeta = gui.add_number("ζ", 10.0 if cfg.zeta is None else cfg.zeta, min=0.0,
                                           step=0.1, disabled=cfg.zeta is None)
             self.dd_noise = gui.add_dropdown("Noise", solvers.NOISE_KINDS, initial_value=cfg.noise)
             self.nb_amp = gui.add_number("Noise amplitude", cfg.noise_amplitude, min=0.0, step=0.1)
-            self.nb_dt = gui.add_number("dt [s]", cfg.dt, min=1e-6, max=0.1, step=1e-5)
-            self.nb_duration = gui.add_number("Duration [s]", cfg.duration, min=0.01, step=0.5)
+            self.nb_dt = gui.add_number("dt [s]", cfg.dt, min=1e-9, step=1e-5)
+            self.nb_duration = gui.add_number("Duration [s]", cfg.duration, min=1e-6, step=0.5)
             self.nb_seed = gui.add_number("Seed", cfg.seed, min=0, step=1)
         with gui.add_folder("Export", expand_by_default=False):
             self.btn_csv = gui.add_button("Download data (CSV)")
@@ -216,6 +228,7 @@ class Lab:
                        self.nb_duration, self.nb_seed, *self.cb_models.values()):
             handle.on_update(lambda _e: self.mark_dirty())
         self.cb_zeta_rule.on_update(self._on_zeta_rule)
+        self.cb_ghosts.on_update(lambda _e: self._show_ghosts())
         self.btn_play.on_click(lambda _e: self.toggle_play())
         self.btn_reset.on_click(lambda _e: self.reset())
         self.btn_step.on_click(lambda _e: self.single_step())
@@ -238,6 +251,11 @@ class Lab:
         return (viser.uplot.Series(label="t"),
                 *[viser.uplot.Series(label=r.model, stroke=_css(model_color(r.model)), width=2)
                   for r in self.runs])
+
+    def _show_ghosts(self) -> None:
+        with self.lock:
+            for arm in self.scene.arms[1:]:
+                arm.urdf.show_visual = bool(self.cb_ghosts.value)
 
     def _on_zeta_rule(self, _event=None) -> None:
         self.nb_zeta.disabled = self.cb_zeta_rule.value
@@ -321,6 +339,11 @@ class Lab:
                 models = self.selected_models()
                 if self.runs and not force and cfg == self.config and models == [r.model for r in self.runs]:
                     return True  # an echo of a programmatic control update: nothing changed
+                if self.runs:  # what changed (kept for the status line and for debugging)
+                    self.last_change = {k: v for k, v in dataclasses.asdict(cfg).items()
+                                        if v != getattr(self.config, k)}
+                    if models != [r.model for r in self.runs]:
+                        self.last_change["models"] = models
                 notes = consistency_warnings(cfg)
                 if cfg.zeta is None:  # show the rule's value ζ = 5Δ
                     rule = round(solvers.ModelParams().zeta_factor * noise_bound(cfg), 6)
@@ -348,6 +371,7 @@ class Lab:
             with self.server.atomic():
                 if key != self._scene_key:
                     self.scene.rebuild(robot, models)
+                    self._show_ghosts()
                     self.history = History(models, nq=len(robot.q_home),
                                            capacity=self.history_capacity)
                     series = self._series()
@@ -706,7 +730,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         ExperimentConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ExperimentConfig)
-                            if hasattr(args, f.name) and f.name != "offline"})
+                            if hasattr(args, f.name) and f.name != "offline"}).validate()
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -719,6 +743,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     loop = LabLoop(lab)
     loop.start()
+    if threading.current_thread() is threading.main_thread():  # SIGTERM: the same clean stop
+        signal.signal(signal.SIGTERM, lambda *_: loop.stop())
     print(f"TVQP lab serving at http://{args.host}:{server.get_port()}  (Ctrl+C to stop)", flush=True)
     try:
         while loop.is_alive():

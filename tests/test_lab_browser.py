@@ -9,7 +9,6 @@ it fails instead. Never runs `playwright install`.
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
 import socket
@@ -110,22 +109,21 @@ def test_lab_in_chromium(lab_server, tmp_path):
             log("model combobox open")
             page.get_by_role("option", name="znn", exact=True).click()
             log("znn picked")
-            # 2) move the α slider (keyboard on the thumb: 0.5 → 0.3 in steps of 0.05)
+            # 2) move the α slider one step (keyboard on the thumb: 0.5 → 0.45)
             thumb = page.get_by_role("slider").first
             thumb.focus()
-            for _ in range(4):
-                thumb.press("ArrowLeft")
+            thumb.press("ArrowLeft")
             log("α slider moved")
 
             # the server restarted the run with the new settings ...
-            wait_for(lambda: lab.config.model == "znn" and abs(lab.config.alpha - 0.3) < 1e-9
-                     and lab.run_id > run_before, 10, "the run to restart with model znn, α = 0.3")
+            wait_for(lambda: lab.config.model == "znn" and abs(lab.config.alpha - 0.45) < 1e-9
+                     and lab.run_id > run_before, 10, "the run to restart with model znn, α = 0.45")
             log("server restarted the run")
             assert [r.model for r in lab.runs] == ["znn", "qp"]
-            assert lab.runs[0].exp.config.alpha == pytest.approx(0.3)
+            assert lab.runs[0].exp.config.alpha == pytest.approx(0.45)
             # ... and the page shows it (the status markdown is pushed by the server)
             page.get_by_text("models: znn, qp", exact=False).first.wait_for(timeout=10_000)
-            page.get_by_text("α=0.3", exact=False).first.wait_for(timeout=10_000)
+            page.get_by_text("α=0.45", exact=False).first.wait_for(timeout=10_000)
             assert lab.sim_time == 0.0  # paused: the new run waits at t = 0
 
             # 3) press Play in the page: the run plays, simulated time advances
@@ -138,9 +136,8 @@ def test_lab_in_chromium(lab_server, tmp_path):
             wait_for(lambda: lab.sim_time > t0 or not any(r.active for r in lab.runs), 10,
                      "the simulated time to advance")
 
-            # 4) the 3D canvas is not blank (let the meshes fade in first)
-            time.sleep(6.0)
-            # the largest canvas is the three.js viewport (the others are uPlot charts)
+            # 4) the 3D canvas is not blank: the largest canvas is the three.js viewport (the
+            #    others are uPlot charts); cut it out of the page screenshot
             box = page.evaluate("""() => {
                 let best = null;
                 for (const c of document.querySelectorAll('canvas')) {
@@ -150,17 +147,17 @@ def test_lab_in_chromium(lab_server, tmp_path):
                 }
                 return best; }""")
             assert box and box["width"] > 300 and box["height"] > 300, box
-            png = page.screenshot(clip=box)
-            log("canvas captured")
-            pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+            shot = out_dir / "lab.png"
+            page.screenshot(path=str(shot))
+            log(f"screenshot saved: {shot}")
+            img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+            x0, y0 = int(box["x"]), int(box["y"])
+            x1 = min(img.shape[1], x0 + int(box["width"])) - 420  # minus the control panel
+            pixels = img[y0:y0 + int(box["height"]), x0:x1]
             assert pixels.shape[0] > 100 and pixels.shape[1] > 100
             assert pixels.std() > 5.0, "the 3D canvas looks uniform (blank)"
             # several distinct colours: arm, grid, path, background
             assert len(np.unique(pixels.reshape(-1, 3)[::97], axis=0)) > 20
-
-            shot = out_dir / "lab.png"
-            page.screenshot(path=str(shot))
-            log(f"screenshot saved: {shot}")
             assert shot.stat().st_size > 10_000
             if os.environ.get("TVQP_UPDATE_SCREENSHOT") == "1":
                 shutil.copy(shot, ROOT / "static" / "screenshot.png")
