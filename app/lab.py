@@ -65,8 +65,14 @@ REPLAY_DIR = STATIC_DIR / "replays"
 LAB_MODELS: tuple[str, ...] = tuple(solvers.TABLE1) + tuple(
     m for m in ("gnn", "znn", "qp") if m not in solvers.TABLE1)
 # ExperimentConfig fields that have a GUI control (checked against the dataclass at import).
-GUI_FIELDS = ("robot", "path", "model", "alpha", "t_c", "gamma", "zeta", "noise",
+GUI_FIELDS = ("robot", "path", "model", "alpha", "t_c", "gamma", "zeta", "euler_clamp", "noise",
               "noise_amplitude", "dt", "duration", "seed")
+# Where the lab's start-up run differs from ExperimentConfig's defaults (the paper's §5 preset).
+# The literal SPTC-AN-FOZNN diverges 2 steps after t_c = 0.01 s at that preset (REPRODUCTION.md),
+# so the lab opens with our overshoot-free Euler clamp ON (labelled in the GUI as not the paper)
+# and the exact QP beside it; "Paper preset (§5)" switches the clamp off and shows the literal run.
+LAB_DEFAULTS = {"euler_clamp": True}
+LAB_DEFAULT_ALSO = "qp"
 SPEEDS: dict[str, float] = {"0.01×": 0.01, "0.1×": 0.1, "0.25×": 0.25, "1×": 1.0, "4×": 4.0,
                             "max": math.inf}
 PLOT_POINTS = 600  # points per plotted series (decimated from the history)
@@ -210,6 +216,10 @@ class Lab:
             self.nb_tc = gui.add_number("t_c [s]", cfg.t_c, min=1e-9, step=1e-4)
             self.nb_gamma = gui.add_number("γ", cfg.gamma, min=1e-12, step=0.1)
             self.cb_zeta_rule = gui.add_checkbox("ζ = 5Δ (paper rule)", cfg.zeta is None)
+            self.cb_clamp = gui.add_checkbox(
+                "Euler clamp (ours)", cfg.euler_clamp,
+                hint="NOT in the paper: overshoot-free Euler step of the ZNN activations "
+                     "(solvers.params euler_clamp). Off = the literal model.")
             self.nb_zeta = gui.add_number("ζ", 10.0 if cfg.zeta is None else cfg.zeta, min=0.0,
                                           step=0.1, disabled=cfg.zeta is None)
             self.dd_noise = gui.add_dropdown("Noise", solvers.NOISE_KINDS, initial_value=cfg.noise)
@@ -225,7 +235,7 @@ class Lab:
 
         for handle in (self.dd_robot, self.dd_path, self.dd_model, self.sl_alpha, self.nb_tc,
                        self.nb_gamma, self.nb_zeta, self.dd_noise, self.nb_amp, self.nb_dt,
-                       self.nb_duration, self.nb_seed, *self.cb_models.values()):
+                       self.nb_duration, self.nb_seed, self.cb_clamp, *self.cb_models.values()):
             handle.on_update(lambda _e: self.mark_dirty())
         self.cb_zeta_rule.on_update(self._on_zeta_rule)
         self.cb_ghosts.on_update(lambda _e: self._show_ghosts())
@@ -302,6 +312,7 @@ class Lab:
             self.nb_gamma.value = p.gamma
             self.cb_zeta_rule.value = p.zeta is None
             self.nb_zeta.disabled = p.zeta is None
+            self.cb_clamp.value = p.euler_clamp
             self.dd_noise.value = p.noise
             self.nb_amp.value = p.noise_amplitude
             self.nb_dt.value = p.dt
@@ -315,7 +326,8 @@ class Lab:
         values = dict(robot=self.dd_robot.value, path=self.dd_path.value, model=self.dd_model.value,
                       alpha=float(self.sl_alpha.value), t_c=float(self.nb_tc.value),
                       gamma=float(self.nb_gamma.value),
-                      zeta=None if rule else float(self.nb_zeta.value), noise=self.dd_noise.value,
+                      zeta=None if rule else float(self.nb_zeta.value),
+                      euler_clamp=bool(self.cb_clamp.value), noise=self.dd_noise.value,
                       noise_amplitude=float(self.nb_amp.value), dt=float(self.nb_dt.value),
                       duration=float(self.nb_duration.value), seed=int(self.nb_seed.value))
         assert set(values) == set(GUI_FIELDS)
@@ -548,7 +560,8 @@ class Lab:
         status = (f"**Run #{self.run_id}** · {self._robot.name} ({self._robot.source}) · {c.path} · "
                   f"models: {', '.join(r.model for r in self.runs)}  \n"
                   f"α={c.alpha:g} · t_c={c.t_c:g} · γ={c.gamma:g} · ζ={zeta} · "
-                  f"noise={c.noise}×{c.noise_amplitude:g} · dt={c.dt:g} · seed={c.seed}")
+                  f"noise={c.noise}×{c.noise_amplitude:g} · dt={c.dt:g} · seed={c.seed}"
+                  + (" · **Euler clamp on (ours, not the paper)**" if c.euler_clamp else " · literal (paper)"))
         rows = ["| model | status | t [s] | ‖p−w‖ | ‖ε‖ |", "|---|---|---|---|---|"]
         for r in self.runs:
             e = r.exp
@@ -569,7 +582,7 @@ class Lab:
         c = self.config
         return (f"TVQP lab run #{self.run_id}: robot={c.robot} ({self._robot.source}) path={c.path} "
                 f"models={','.join(r.model for r in self.runs)} alpha={c.alpha} t_c={c.t_c} "
-                f"gamma={c.gamma} zeta={c.zeta} noise={c.noise} amplitude={c.noise_amplitude} "
+                f"gamma={c.gamma} zeta={c.zeta} euler_clamp={c.euler_clamp} noise={c.noise} amplitude={c.noise_amplitude} "
                 f"dt={c.dt} duration={c.duration} seed={c.seed}")
 
     def export(self, kind: str) -> tuple[str, bytes]:
@@ -681,7 +694,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--port", type=int, default=8080)
-    ap.add_argument("--also", default="", help="comma-separated models to run side by side")
+    ap.add_argument("--also", default=LAB_DEFAULT_ALSO,
+                    help="comma-separated models to run side by side ('' for none)")
     ap.add_argument("--speed", default="1×", choices=tuple(SPEEDS) + ("1x",),
                     help="simulated seconds per wall second")
     ap.add_argument("--no-loop", action="store_true", help="stop at the end instead of looping")
@@ -690,7 +704,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="try robot_descriptions online first (default: offline sources, unless "
                          "env TVQP_OFFLINE says otherwise)")
     hints = typing.get_type_hints(ExperimentConfig)
-    defaults = ExperimentConfig()
+    defaults = dataclasses.replace(ExperimentConfig(), **LAB_DEFAULTS)
     for f in dataclasses.fields(ExperimentConfig):
         if f.name == "offline":
             ap.add_argument("--offline", action="store_true", help="offline robot sources only")

@@ -127,8 +127,17 @@ class Stepper:
         return res
 
     def residual(self, snap: Snapshot) -> float:
-        """‖ε(y, t)‖₂ of the current state on ``snap`` (no step)."""
-        return evaluate(snap, self.y, self.params.tau, self.buf)[3]
+        """‖ε(y, t)‖₂ of the current state on ``snap`` (no step).
+
+        For the exact model ``qp`` the state at t is by definition the QP solution of ``snap``.
+        """
+        y = self.y
+        if self.spec.kind < 0:
+            try:
+                y = solve_snapshot(snap)
+            except QPError:
+                pass
+        return evaluate(snap, y, self.params.tau, self.buf)[3]
 
     def _exact_step(self, snap: Snapshot, t: float) -> float:
         try:
