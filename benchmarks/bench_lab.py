@@ -37,13 +37,15 @@ def cpu_seconds() -> float:
 def measure(models: list[str], seconds: float, speed: str) -> dict:
     import viser
 
-    from app.lab import Lab, LabLoop
+    from app.lab import LAB_DEFAULTS, Lab, LabLoop
     from robots.control import ExperimentConfig
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
         # a long duration: no run ends (or loops) inside the measured window
-        lab = Lab(server, ExperimentConfig(model=models[0], duration=1000.0), models, speed=speed)
+        # the lab's start-up settings (Euler clamp on), so that every model keeps running
+        config = ExperimentConfig(model=models[0], duration=1000.0, **LAB_DEFAULTS)
+        lab = Lab(server, config, models, speed=speed)
         loop = LabLoop(lab)
         loop.start()
         time.sleep(1.0)  # warm-up (numba caches, first frames)
@@ -70,7 +72,7 @@ def measure(models: list[str], seconds: float, speed: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=8.0)
-    ap.add_argument("--models", default="qp;qp,znn,sptc-an-foznn",
+    ap.add_argument("--models", default="qp;sptc-an-foznn,qp;sptc-an-foznn,sptc-nt-znn,ptc-foznn,qp",
                     help="';'-separated configurations, each a ','-separated model list")
     ap.add_argument("--speeds", default="1×,max")
     args = ap.parse_args()
