@@ -128,6 +128,7 @@ class Lab:
                  debounce: float = 0.25, history_capacity: int = 20000, offline: bool | None = True,
                  plots_expanded: bool = True):
         self.server = server
+        self.loop_errors: list[str] = []  # exceptions caught by LabLoop (the last 20)
         self.base_config = config or ExperimentConfig()
         self.offline = offline
         self.push_hz = float(push_hz)
@@ -663,6 +664,8 @@ class LabLoop(threading.Thread):
                 self.lab.update()
             except Exception as exc:  # keep serving; show what happened
                 traceback.print_exc()
+                self.lab.loop_errors.append(f"{type(exc).__name__}: {exc}")
+                del self.lab.loop_errors[:-20]  # bounded
                 try:
                     self.lab._set_warning(f"⚠️ internal error: {type(exc).__name__}: {exc}")
                 except Exception:
