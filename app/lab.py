@@ -67,11 +67,9 @@ LAB_MODELS: tuple[str, ...] = tuple(solvers.TABLE1) + tuple(
 # ExperimentConfig fields that have a GUI control (checked against the dataclass at import).
 GUI_FIELDS = ("robot", "path", "model", "alpha", "t_c", "gamma", "zeta", "euler_clamp", "noise",
               "noise_amplitude", "dt", "duration", "seed")
-# Where the lab's start-up run differs from ExperimentConfig's defaults (the paper's §5 preset).
-# The literal SPTC-AN-FOZNN diverges 2 steps after t_c = 0.01 s at that preset (REPRODUCTION.md),
-# so the lab opens with our overshoot-free Euler clamp ON (labelled in the GUI as not the paper)
-# and the exact QP beside it; "Paper preset (§5)" switches the clamp off and shows the literal run.
-LAB_DEFAULTS = {"euler_clamp": True}
+# Where the lab's start-up run differs from ExperimentConfig's defaults (the paper's §5 preset at
+# dt = 1e-4): nothing; the exact QP runs beside the chosen model as a reference.
+LAB_DEFAULTS: dict = {}
 LAB_DEFAULT_ALSO = "qp"
 SPEEDS: dict[str, float] = {"0.01×": 0.01, "0.1×": 0.1, "0.25×": 0.25, "1×": 1.0, "4×": 4.0,
                             "max": math.inf}

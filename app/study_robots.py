@@ -182,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     bar = tqdm(total=len(grid) * len(ns.models), desc="§5 study", unit="run")
     for robot_name in ns.robots:
         robot = load_robot(robot_name, offline=base.offline)
+        bar.write(f"{robot_name}: loaded from {robot.source}")
         for path in ns.paths:
             results = {}
             for m in ns.models:

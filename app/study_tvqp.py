@@ -205,7 +205,13 @@ def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path
 
     paper = [(c, r) for c, r, _ in results if r.t[1] - r.t[0] == dt]
     labels = list(dict.fromkeys(c.label for c, _ in paper))
-    colors = {lab: plt.cm.tab20(i % 20) for i, lab in enumerate(labels)}
+    # one distinct colour per model; the SPTC-AN-FOZNN α variants share red shades and differ in dash
+    base = [lab for lab in labels if not lab.startswith("sptc-an-foznn")]
+    variants = [lab for lab in labels if lab.startswith("sptc-an-foznn")]
+    palette = [plt.cm.tab10(i) for i in (0, 1, 2, 4, 5, 6, 7, 8, 9)]  # tab10 without its red
+    colors = {lab: palette[i % len(palette)] for i, lab in enumerate(base)}
+    colors.update({lab: plt.cm.Reds(0.45 + 0.55 * i / max(1, len(variants) - 1)) for i, lab in enumerate(variants)})
+    dashes = {lab: (0, (4, 1.5 * i)) if i else "-" for i, lab in enumerate(variants)}
     ncol = len(NOISE_CASES)
     paths = []
     # Fig. 1: states.
@@ -215,7 +221,8 @@ def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path
             if c.noise != key:
                 continue
             for i in range(2):
-                axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], lw=0.9, label=c.label)
+                axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], ls=dashes.get(c.label, "-"), lw=0.9,
+                                label=c.label)
         t = paper[0][1].t
         for i in range(2):
             axes[i, j].plot(t, x_star[:, i], "k--", lw=1.4, label="x* (quadprog)")
@@ -235,7 +242,8 @@ def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path
         ax = axes[0, j]
         for c, r in paper:
             if c.noise == key:
-                ax.semilogy(r.t, np.maximum(r.residual, 1e-16), color=colors[c.label], lw=0.9, label=c.label)
+                ax.semilogy(r.t, np.maximum(r.residual, 1e-16), color=colors[c.label], ls=dashes.get(c.label, "-"),
+                            lw=0.9, label=c.label)
         ax.axvline(paper[0][1].params.t_c, color="grey", ls=":", lw=1)
         ax.set_title(title)
         ax.set_xlabel("t [s]")

@@ -43,7 +43,7 @@ def measure(models: list[str], seconds: float, speed: str) -> dict:
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
         # a long duration: no run ends (or loops) inside the measured window
-        # the lab's start-up settings (Euler clamp on), so that every model keeps running
+        # the lab's start-up settings (ExperimentConfig's defaults plus LAB_DEFAULTS)
         config = ExperimentConfig(model=models[0], duration=1000.0, **LAB_DEFAULTS)
         lab = Lab(server, config, models, speed=speed)
         loop = LabLoop(lab)

@@ -60,7 +60,8 @@ class ExperimentConfig:
     model: str = _f("sptc-an-foznn", "neural model (or qp: exact QP by quadprog each step)", tuple(MODELS))
     duration: float = _f(10.0, "total time [s] = T, the path period (paper silent; we use 10 s)")
     period: float | None = _f(None, "path period T [s]; none → duration (the paper: one period per run)")
-    dt: float = _f(1e-3, "forward-Euler step [s] (paper silent for §5; §4 uses 1e-3)")
+    dt: float = _f(1e-4, "forward-Euler step [s] (paper silent for §5; we use 1e-4: the literal "
+                   "SPTC-AN-FOZNN diverges after t_c = 0.01 s for dt ≥ 5e-4 (REPRODUCTION.md); §4 uses 1e-3)")
     alpha: float = _f(0.5, "fractional order α (§5: 0.5)")
     t_c: float = _f(0.01, "predefined convergence time t_c [s] (§5: 0.01)")
     gamma: float = _f(2.0, "gain γ (§4: 2; §5 silent)")

@@ -116,12 +116,15 @@ class WhiteNoise(Noise):
     def reset(self, size, seed=0):
         super().reset(size, seed)
         self._rng = np.random.default_rng(seed)
-        self._block = np.zeros((0, self.size))
-        self._row = 0
+        if self._block.shape != (_BLOCK, self.size):  # allocated once, refilled in place
+            self._block = np.empty((_BLOCK, self.size))
+        self._row = _BLOCK
 
     def _next(self) -> np.ndarray:
-        if self._row >= self._block.shape[0]:
-            self._block = self._rng.uniform(-1.0, 1.0, size=(_BLOCK, self.size))
+        if self._row >= _BLOCK:  # the same values as rng.uniform(-1, 1): −1 + 2·U[0, 1)
+            self._rng.random(out=self._block)
+            self._block *= 2.0
+            self._block -= 1.0
             self._row = 0
         row = self._block[self._row]
         self._row += 1

@@ -27,10 +27,11 @@ def test_short_run_every_model(robots, robot_name, model):
     v = res.valid
     assert v[0] and np.all(np.isfinite(res.q[v]))
     if res.status == "done":
-        assert res.steps == 200 and v.sum() == 201
-        np.testing.assert_allclose(res.t[v], np.arange(201) * 1e-3)
+        n = int(round(cfg.duration / cfg.dt))
+        assert res.steps == n and v.sum() == n + 1
+        np.testing.assert_allclose(res.t[v], np.arange(n + 1) * cfg.dt)
         # q integrates the applied q̇ by forward Euler
-        np.testing.assert_allclose(res.q[1:] - res.q[:-1], 1e-3 * res.qdot[:-1], atol=1e-15)
+        np.testing.assert_allclose(res.q[1:] - res.q[:-1], cfg.dt * res.qdot[:-1], atol=1e-15)
         np.testing.assert_allclose(res.q[0], robots[robot_name].q_home)
     s = res.summary()
     for key in ("max_tracking_error_m", "median_residual_after_tc", "max_joint_limit_violation_rad"):
@@ -83,9 +84,9 @@ def test_tight_limit_is_respected_by_qp(robots):
 
 
 def test_sptc_an_foznn_paper_preset_outcome(robots):
-    """Documents the measured behaviour of the literal eq. (13) at §5's preset (dt = 1e-3, t_c = 0.01,
+    """Documents the measured behaviour of the literal eq. (13) at §5's preset with dt = 1e-3 (t_c = 0.01,
     δ = cos t + n̄): the state blows up right after t_c; the loop reports it and q stays finite."""
-    ex = Experiment(ExperimentConfig(robot="panda", duration=0.1, period=10.0), robots["panda"])
+    ex = Experiment(ExperimentConfig(robot="panda", duration=0.1, period=10.0, dt=1e-3), robots["panda"])
     res = ex.run()
     assert res.status == "diverged" and "diverged" in res.message
     assert 0.01 <= ex.t <= 0.02
@@ -94,8 +95,19 @@ def test_sptc_an_foznn_paper_preset_outcome(robots):
     assert ex.status == "diverged"
 
 
+def test_sptc_an_foznn_default_dt_runs_past_tc(robots):
+    """At the default dt = 1e-4 the literal model does not diverge (measured: 1.1e-4 m max error
+    over the full 10 s path; here 0.3 s) and tracks within 2e-4 m."""
+    ex = Experiment(ExperimentConfig(robot="panda", duration=0.3, period=10.0), robots["panda"])
+    res = ex.run()
+    assert ex.config.dt == 1e-4
+    assert res.status == "done", res.message
+    assert res.summary()["max_tracking_error_m"] < 2e-4
+
+
 def test_step_many_and_reset_do_not_grow(robots):
-    ex = Experiment(ExperimentConfig(robot="panda", model="sptc-nt-znn", duration=1.0, period=10.0), robots["panda"])
+    ex = Experiment(ExperimentConfig(robot="panda", model="sptc-nt-znn", duration=1.0, period=10.0, dt=1e-3),
+                    robots["panda"])
     assert ex._rec is None
     assert ex.step_many(300) == 300 and ex.k == 300 and math.isclose(ex.t, 0.3)
     assert ex.w.shape == (3,) and ex.p.shape == (3,) and ex.tracking_error.shape == (3,)

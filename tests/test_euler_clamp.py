@@ -31,13 +31,13 @@ def test_clamp_lowers_the_noisy_residual_after_tc():
 
 @pytest.mark.parametrize("path", ["heart", "lissajous"])
 def test_clamp_keeps_the_paper_preset_robot_run_finite(monkeypatch, path):
-    # The literal model diverges right after t_c = 0.01 s at the §5 preset; the clamp finishes.
+    # At dt = 1e-3 the literal model diverges right after t_c = 0.01 s at the §5 preset; the clamp finishes.
     monkeypatch.setenv("TVQP_OFFLINE", "1")
-    lit = Experiment(ExperimentConfig(path=path, duration=0.5, period=10.0))
+    lit = Experiment(ExperimentConfig(path=path, duration=0.5, period=10.0, dt=1e-3))
     lit.step_many(500)
     assert lit.status == "diverged"
     assert np.all(np.isfinite(lit.q))
-    ex = Experiment(ExperimentConfig(path=path, duration=0.5, period=10.0, euler_clamp=True))
+    ex = Experiment(ExperimentConfig(path=path, duration=0.5, period=10.0, dt=1e-3, euler_clamp=True))
     ex.step_many(500)
     assert ex.status == "done"
     assert np.linalg.norm(ex.tracking_error) < 5e-3  # measured ≈ 1–2 mm

@@ -50,7 +50,7 @@ def test_help_lists_defaults_and_choices(capsys):
 
 
 def test_diverged_run_exit_code(capsys):
-    code, s = run_json(capsys, "--duration", "0.1", "--period", "10")  # paper preset sptc-an-foznn: blows up after t_c
+    code, s = run_json(capsys, "--duration", "0.1", "--period", "10", "--dt", "1e-3")  # blows up after t_c
     assert code == 1 and s["diverged"] is True and s["status"] == "diverged" and s["message"]
 
 
