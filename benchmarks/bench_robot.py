@@ -2,8 +2,8 @@
 
     python benchmarks/bench_robot.py [--steps 3000] [--repeats 7] [--out out/bench_robot.json]
 
-Per model: one warm-up block (numba compile / caches), then ``repeats`` blocks of ``steps`` steps
-each; the figure is the median of the blocks' steps/s (p10–p90 shown too). A block that stops early
+Per model: one warm-up block (numba compile / caches), then ``repeats`` rounds in which every model
+runs one block of ``steps`` steps (interleaved); the figure is the median of the blocks' steps/s (p10–p90 shown too). A block that stops early
 (diverged / lost track) is reset and continued, so every block times the same number of steps.
 Noise amplitude 0.01 (δ = 0.01(cos t + n̄)) keeps every model running; the per-step work does not
 depend on the amplitude. Also timed: the snapshot build alone (Pinocchio + eq. 26–27 assembly).
@@ -48,12 +48,19 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out/bench_robot.json")
     ns = ap.parse_args(argv)
     robot = load_robot(ns.robot)
+    exps = {m: Experiment(ExperimentConfig(robot=ns.robot, path=ns.path, model=m, noise_amplitude=0.01), robot)
+            for m in MODELS}
+    for ex in exps.values():
+        time_block(ex, 500)  # warm-up
+    # interleaved: each repeat times one block of every model, so a burst of load on this shared
+    # machine hits all models alike instead of one
+    blocks = {m: [] for m in MODELS}
+    for _ in range(ns.repeats):
+        for m, ex in exps.items():
+            blocks[m].append(time_block(ex, ns.steps))
     rows = []
     for model in MODELS:
-        cfg = ExperimentConfig(robot=ns.robot, path=ns.path, model=model, noise_amplitude=0.01)
-        ex = Experiment(cfg, robot)
-        time_block(ex, 500)  # warm-up
-        rates = np.array([time_block(ex, ns.steps) for _ in range(ns.repeats)])
+        rates = np.array(blocks[model])
         rows.append({"model": model, "median_steps_per_s": float(np.median(rates)),
                      "p10": float(np.percentile(rates, 10)), "p90": float(np.percentile(rates, 90)),
                      "us_per_step": 1e6 / float(np.median(rates))})
