@@ -19,19 +19,8 @@ import argparse
 import json
 import math
 import sys
-from dataclasses import MISSING, fields
-
-from robots.control import Experiment, ExperimentConfig
-
-
-def _none_or(conv):
-    def parse(text: str):
-        if text.strip().lower() in ("none", "null", ""):
-            return None
-        return conv(text)
-
-    parse.__name__ = conv.__name__
-    return parse
+from app.cli import add_config_flags, config_from_args
+from robots.control import Experiment
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,34 +29,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m app --headless",
         description="Run one §5 kinematic-control experiment (paper eq. 26–30) without a browser.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    g = ap.add_argument_group("experiment (robots.control.ExperimentConfig)")
-    for f in fields(ExperimentConfig):
-        names = ["--" + f.name.replace("_", "-")]
-        if "_" in f.name:
-            names.append("--" + f.name)
-        default = f.default if f.default is not MISSING else None
-        help_ = f.metadata.get("help", "")
-        typ = str(f.type).replace(" ", "")
-        kw = dict(dest=f.name, default=default, help=help_)
-        if typ.startswith("bool"):
-            g.add_argument(*names, action=argparse.BooleanOptionalAction, **kw)
-            continue
-        conv = {"str": str, "float": float, "int": int}[typ.split("|")[0]]
-        if "None" in typ:
-            conv = _none_or(conv)
-        if "choices" in f.metadata:
-            kw["choices"] = f.metadata["choices"]
-        g.add_argument(*names, type=conv, metavar=f.name.upper() if "choices" not in kw else None, **kw)
+    add_config_flags(ap.add_argument_group("experiment (robots.control.ExperimentConfig)"))
     o = ap.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     o.add_argument("--plot", metavar="DIR", default=None, help="write Figs. 3–8-style PNGs into DIR")
     o.add_argument("--compare", action="store_true",
                    help="also run the Table 1 models and qp (residual of each model; with --plot a figure)")
     return ap
-
-
-def config_from_args(ns: argparse.Namespace) -> ExperimentConfig:
-    return ExperimentConfig(**{f.name: getattr(ns, f.name) for f in fields(ExperimentConfig)})
 
 
 def _clean(obj):

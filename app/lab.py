@@ -44,13 +44,13 @@ import sys
 import threading
 import time
 import traceback
-import typing
 from pathlib import Path
 
 import numpy as np
 import viser
 
 import solvers
+from app.cli import add_config_flags, config_from_args
 from robots.control import Experiment, ExperimentConfig
 from robots.loading import ROBOTS, load_robot
 from robots.paths import PATHS
@@ -499,11 +499,9 @@ class Lab:
         with self.lock:
             wall_dt = 0.0 if self._last_update is None else min(now - self._last_update, 0.1)
             self._last_update = now
-            steps = 0
             if self.runs and (self.playing or self._single_steps):
                 sim0, total0 = self.sim_time, self.total_steps
-                steps = self.advance(wall_dt if self.playing else 0.0,
-                                     self.step_budget / self.push_hz)
+                self.advance(wall_dt if self.playing else 0.0, self.step_budget / self.push_hz)
                 if wall_dt > 0:
                     a = min(1.0, wall_dt / 1.0)  # ~1 s exponential smoothing
                     self._steps_rate += a * ((self.total_steps - total0) / wall_dt - self._steps_rate)
@@ -682,13 +680,6 @@ class LabLoop(threading.Thread):
 # ---------------------------------------------------------------- CLI
 
 
-def _field_type(tp) -> type | None:
-    args = [a for a in typing.get_args(tp) if a is not type(None)]
-    if args:
-        tp = args[0]
-    return tp if tp in (int, float, str, bool) else None
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Server flags plus one flag per ExperimentConfig field (generated from the dataclass)."""
     ap = argparse.ArgumentParser(prog="python -m app", description=__doc__.split("\n")[0],
@@ -704,34 +695,19 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--online", action="store_true",
                     help="try robot_descriptions online first (default: offline sources, unless "
                          "env TVQP_OFFLINE says otherwise)")
-    hints = typing.get_type_hints(ExperimentConfig)
-    defaults = dataclasses.replace(ExperimentConfig(), **LAB_DEFAULTS)
-    for f in dataclasses.fields(ExperimentConfig):
-        if f.name == "offline":
-            ap.add_argument("--offline", action="store_true", help="offline robot sources only")
-            continue
-        tp = _field_type(hints[f.name])
-        if tp is None:
-            continue
-        flag = "--" + f.name.replace("_", "-")
-        kw = {"help": f.metadata.get("help"), "default": getattr(defaults, f.name), "dest": f.name}
-        if tp is bool:
-            ap.add_argument(flag, type=lambda s: s.lower() in ("1", "true", "yes"), **kw)
-        else:
-            ap.add_argument(flag, type=tp, choices=f.metadata.get("choices"), **kw)
+    ap.add_argument("--offline", action="store_true", help="offline robot sources only")
+    add_config_flags(ap.add_argument_group("experiment (robots.control.ExperimentConfig)"),
+                     dataclasses.replace(ExperimentConfig(), **LAB_DEFAULTS), skip=("offline",))
     return ap
 
 
-def make_lab(server: viser.ViserServer, args: argparse.Namespace) -> Lab:
-    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(ExperimentConfig)
-              if hasattr(args, f.name) and f.name != "offline"}
+def make_lab(server: viser.ViserServer, args: argparse.Namespace, config: ExperimentConfig) -> Lab:
     if args.offline:
         offline: bool | None = True
     elif args.online:
         offline = False
     else:  # respect TVQP_OFFLINE when set; otherwise offline-first (works with no network)
         offline = None if os.environ.get("TVQP_OFFLINE") is not None else True
-    config = ExperimentConfig(**values)
     also = [m.strip() for m in args.also.split(",") if m.strip()]
     bad = [m for m in [config.model, *also] if m not in LAB_MODELS]
     if bad:
@@ -744,14 +720,13 @@ def make_lab(server: viser.ViserServer, args: argparse.Namespace) -> Lab:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        ExperimentConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(ExperimentConfig)
-                            if hasattr(args, f.name) and f.name != "offline"}).validate()
+        config = config_from_args(args, skip=("offline",)).validate()
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
     try:
-        lab = make_lab(server, args)
+        lab = make_lab(server, args, config)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         server.stop()

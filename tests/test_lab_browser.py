@@ -144,7 +144,7 @@ def test_lab_in_chromium(lab_server, tmp_path):
             log("second tab sees the same run")
             page2.close()
             wait_for(lambda: len(lab.server.get_clients()) == 1, 10, "the second client to leave")
-            pushes, t1 = lab.pushes, lab.sim_time
+            pushes = lab.pushes
             wait_for(lambda: lab.pushes > pushes, 10, "pushes to go on after a disconnect")
             assert lab.loop_errors == []
             log("second tab closed; the loop goes on")
