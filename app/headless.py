@@ -19,6 +19,7 @@ import argparse
 import json
 import math
 import sys
+
 from app.cli import add_config_flags, config_from_args
 from robots.control import Experiment
 

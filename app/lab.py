@@ -61,9 +61,8 @@ from .lab_scene import LabScene, model_color
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 REPLAY_DIR = STATIC_DIR / "replays"
 
-# The models offered: the six networks of Table 1, then GNN, ZNN and the exact QP baseline.
-LAB_MODELS: tuple[str, ...] = tuple(solvers.TABLE1) + tuple(
-    m for m in ("gnn", "znn", "qp") if m not in solvers.TABLE1)
+# The models offered: the registry's order (the six networks of Table 1, then GNN, ZNN, qp).
+LAB_MODELS: tuple[str, ...] = tuple(solvers.MODELS)
 # ExperimentConfig fields that have a GUI control (checked against the dataclass at import).
 GUI_FIELDS = ("robot", "path", "model", "alpha", "t_c", "gamma", "zeta", "euler_clamp", "noise",
               "noise_amplitude", "dt", "duration", "seed")

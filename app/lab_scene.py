@@ -14,18 +14,8 @@ import numpy as np
 import viser
 from viser.extras import ViserUrdf
 
-# One colour per model (RGB 0–255), fixed so a model keeps its colour across runs and plots.
-MODEL_COLORS: dict[str, tuple[int, int, int]] = {
-    "sptc-an-foznn": (220, 40, 40),
-    "ptc-foznn": (240, 140, 20),
-    "sptc-nt-znn": (20, 160, 200),
-    "pragnn": (130, 150, 20),
-    "nifznn": (210, 80, 190),
-    "fo-gnn": (120, 80, 200),
-    "znn": (140, 90, 50),
-    "gnn": (110, 110, 110),
-    "qp": (30, 160, 70),
-}
+import solvers
+
 PATH_COLOR = (40, 70, 200)
 TARGET_COLOR = (250, 200, 0)
 GHOST_OPACITY = float(__import__("os").environ.get("GHOST_OPACITY", "0.35"))
@@ -33,7 +23,9 @@ TRAIL_SEGMENTS = 300
 
 
 def model_color(model: str) -> tuple[int, int, int]:
-    return MODEL_COLORS.get(model, (80, 80, 80))
+    """The model's colour from the registry (solvers.MODELS); grey for an unknown name."""
+    spec = solvers.MODELS.get(model)
+    return spec.color if spec is not None else (80, 80, 80)
 
 
 class Trail:

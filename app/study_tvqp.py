@@ -163,7 +163,8 @@ def table_rows(results) -> list[dict]:
         base = ref.get((c.noise, dt))
         zeta = resolve_zeta(r.params, r.bound)[0] if "zeta" in get_spec(c.model).uses else math.nan
         rows.append({
-            "noise": dict((k, lab) for k, lab, _ in NOISE_CASES)[c.noise], "run": c.label, "dt": dt, "T": float(r.t[-1]),
+            "noise": {k: lab for k, lab, _ in NOISE_CASES}[c.noise], "run": c.label, "dt": dt,
+            "T": float(r.t[-1]),
             "zeta": zeta, **m,
             "reduction_vs_sptc_nt_znn": (1.0 - m["eps_med_post"] / base) if base else math.nan,
         })

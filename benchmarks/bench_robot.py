@@ -3,7 +3,8 @@
     python benchmarks/bench_robot.py [--steps 3000] [--repeats 7] [--out out/bench_robot.json]
 
 Per model: one warm-up block (numba compile / caches), then ``repeats`` rounds in which every model
-runs one block of ``steps`` steps (interleaved); the figure is the median of the blocks' steps/s (p10–p90 shown too). A block that stops early
+runs one block of ``steps`` steps (interleaved); the figure is the median of the blocks' steps/s
+(p10–p90 shown too). A block that stops early
 (diverged / lost track) is reset and continued, so every block times the same number of steps.
 Noise amplitude 0.01 (δ = 0.01(cos t + n̄)) keeps every model running; the per-step work does not
 depend on the amplitude. Also timed: the snapshot build alone (Pinocchio + eq. 26–27 assembly).

@@ -44,10 +44,21 @@ PAPER_Q_UPPER_DEG = (161.0, 131.5, 172.5, 155.0, 172.5, 262.5, 172.5)
 FAILED = ("diverged", "singular", "infeasible", "unreachable", "limit")
 
 
-def _f(default, help: str, choices=None, **kw):
-    md = {"help": help}
+def _f(default, help: str, choices=None, *, label: str | None = None, lo: float | None = None,
+       hi: float | None = None, step: float | None = None, lab: bool = False, ours: bool = False,
+       group: str = "Parameters", **kw):
+    """A field with its metadata, the one home of everything a control or a flag needs.
+
+    help: the flag's help and the control's hint; choices: the valid values (a dropdown);
+    label: the control's label (lab=True: the field has a lab control); lo/hi/step: its range;
+    ours: NOT in the paper (the lab labels it "(ours)"); group: the lab folder it sits in.
+    """
+    md: dict = {"help": help, "lab": lab, "ours": ours, "group": group}
     if choices is not None:
         md["choices"] = tuple(choices)
+    for key, val in (("label", label), ("lo", lo), ("hi", hi), ("step", step)):
+        if val is not None:
+            md[key] = val
     return field(default=default, metadata=md, **kw)
 
 
@@ -55,22 +66,31 @@ def _f(default, help: str, choices=None, **kw):
 class ExperimentConfig:
     """Every parameter of one §5 experiment (robot × path × model)."""
 
-    robot: str = _f("panda", "robot model", ROBOTS)
-    path: str = _f("heart", "end-effector path (eq. 28–30)", PATHS)
-    model: str = _f("sptc-an-foznn", "neural model (or qp: exact QP by quadprog each step)", tuple(MODELS))
-    duration: float = _f(10.0, "total time [s] = T, the path period (paper silent; we use 10 s)")
+    robot: str = _f("panda", "robot model", ROBOTS, label="Robot", lab=True, group="Experiment")
+    path: str = _f("heart", "end-effector path (eq. 28–30)", PATHS, label="Path", lab=True,
+                   group="Experiment")
+    model: str = _f("sptc-an-foznn", "neural model (or qp: exact QP by quadprog each step)", tuple(MODELS),
+                    label="Model", lab=True, group="Experiment")
+    duration: float = _f(10.0, "total time [s] = T, the path period (paper silent; we use 10 s)",
+                         label="Duration [s]", lo=1e-6, step=0.5, lab=True)
     period: float | None = _f(None, "path period T [s]; none → duration (the paper: one period per run)")
     dt: float = _f(1e-4, "forward-Euler step [s] (paper silent for §5; we use 1e-4: the literal "
-                   "SPTC-AN-FOZNN diverges after t_c = 0.01 s for dt ≥ 5e-4 (REPRODUCTION.md); §4 uses 1e-3)")
-    alpha: float = _f(0.5, "fractional order α (§5: 0.5)")
-    t_c: float = _f(0.01, "predefined convergence time t_c [s] (§5: 0.01)")
-    gamma: float = _f(2.0, "gain γ (§4: 2; §5 silent)")
-    zeta: float | None = _f(None, "ζ of the anti-noise models; none → the rule ζ = 5Δ (§4)")
+                   "SPTC-AN-FOZNN diverges after t_c = 0.01 s for dt ≥ 5e-4 (REPRODUCTION.md); §4 uses 1e-3)",
+                   label="dt [s]", lo=1e-9, step=1e-5, lab=True)
+    alpha: float = _f(0.5, "fractional order α (§5: 0.5)", label="α", lo=0.05, hi=1.0, step=0.05, lab=True)
+    t_c: float = _f(0.01, "predefined convergence time t_c [s] (§5: 0.01)", label="t_c [s]", lo=1e-9,
+                      step=1e-4, lab=True)
+    gamma: float = _f(2.0, "gain γ (§4: 2; §5 silent)", label="γ", lo=1e-12, step=0.1, lab=True)
+    zeta: float | None = _f(None, "ζ of the anti-noise models; none → the rule ζ = 5Δ (§4)", label="ζ",
+                              lo=0.0, step=0.1, lab=True)
     euler_clamp: bool = _f(False, "NOT the paper: overshoot-free Euler step of the ZNN activations "
-                           "(solvers.params, euler_clamp); false = the literal model")
-    noise: str = _f("cos+white", "noise δ(t) kind (§5: cos t + n̄(t))", NOISE_KINDS)
-    noise_amplitude: float = _f(1.0, "noise amplitude (§5: 1 → δ = cos t + n̄(t), Δ = 2)")
-    seed: int = _f(0, "seed of the white noise")
+                           "(solvers.params, euler_clamp); false = the literal model. Applies to the "
+                           "zeroing-type models only; ignored for the gradient-type models and qp",
+                           label="Euler clamp", lab=True, ours=True)
+    noise: str = _f("cos+white", "noise δ(t) kind (§5: cos t + n̄(t))", NOISE_KINDS, label="Noise", lab=True)
+    noise_amplitude: float = _f(1.0, "noise amplitude (§5: 1 → δ = cos t + n̄(t), Δ = 2)",
+                                  label="Noise amplitude", lo=0.0, step=0.1, lab=True)
+    seed: int = _f(0, "seed of the white noise", label="Seed", lo=0, step=1, lab=True)
     iota: float = _f(1.0, "ι of ρ = ι(q − q₀) (§5: 1)")
     qdot_max: float = _f(0.65, "joint-velocity bound q̇± = ±qdot_max [rad/s] (§5: 0.65)")
     kappa1: float = _f(0.8, "κ₁ ∈ (0,1) of eq. (27), lower-limit smoothing (paper silent; we use 0.8)")
@@ -86,7 +106,7 @@ class ExperimentConfig:
     stop_on_limit: bool = _f(False, "stop at the first joint-limit violation (else report it at the end)")
     offline: bool | None = _f(None, "robot loading: offline only (none → env TVQP_OFFLINE)")
 
-    def validate(self) -> "ExperimentConfig":
+    def validate(self) -> ExperimentConfig:
         """Raise ValueError naming the first bad field and its valid choices / range."""
         for f in fields(self):
             ch = f.metadata.get("choices")
@@ -118,8 +138,9 @@ class ExperimentConfig:
 
     def model_params(self) -> ModelParams:
         """The solver parameters (γ, t_c, α, ζ) in solvers' one home; the rest keep §4's values."""
+        clamp = self.euler_clamp and solvers.get_spec(self.model).euler_clamp_applies
         return ModelParams(gamma=self.gamma, t_c=self.t_c, alpha=self.alpha, zeta=self.zeta,
-                           euler_clamp=self.euler_clamp)
+                           euler_clamp=clamp)
 
     @property
     def steps(self) -> int:
@@ -255,7 +276,7 @@ class Experiment:
         pin.framesForwardKinematics(self.robot.model, data, self.q0)
         origins = [data.oMi[j].translation for j in range(2, self.robot.model.njoints)]
         origins.append(data.oMf[self.robot.ee_frame_id].translation)
-        reach = sum(float(np.linalg.norm(b - a)) for a, b in zip(origins[:-1], origins[1:]))
+        reach = sum(float(np.linalg.norm(b - a)) for a, b in zip(origins[:-1], origins[1:], strict=True))
         far = float(np.max(np.linalg.norm(self.path.points(400) - origins[0], axis=1)))
         return reach - far
 
@@ -347,7 +368,7 @@ class Experiment:
             self.step()
         return self.k - k0
 
-    def run(self, progress: bool = False) -> "ExperimentResult":
+    def run(self, progress: bool = False) -> ExperimentResult:
         """Reset and run to T (or failure), recording every sample."""
         self.reset()
         K = self.config.steps
@@ -402,7 +423,7 @@ class ExperimentResult:
     wall_time: float  # [s]
 
     @classmethod
-    def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> "ExperimentResult":
+    def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> ExperimentResult:
         return cls(ex.config, ex.robot.source, ex.status, ex.message, t, q, qd, w, p, res, sig, ex.q0.copy(),
                    ex.q_lower.copy(), ex.q_upper.copy(), ex.k, wall)
 

@@ -12,16 +12,37 @@ Layout, after the paper's concepts:
 
 from .exact import QPError, solve_snapshot
 from .kkt import evaluate, residual
-from .models import MODELS, NETWORKS, TABLE1, get_spec
-from .noise import (NOISE_KINDS, ConstantNoise, CosineNoise, CosinePlusWhite, FunctionNoise, NoNoise,
-                    Noise, WhiteNoise, make_noise)
+from .models import (
+                     EXACT,
+                     GRADIENT,
+                     GRADIENT_MODELS,
+                     MODELS,
+                     NETWORKS,
+                     TABLE1,
+                     ZEROING,
+                     ZEROING_MODELS,
+                     ModelSpec,
+                     get_spec,
+)
+from .noise import (
+                     NOISE_KINDS,
+                     ConstantNoise,
+                     CosineNoise,
+                     CosinePlusWhite,
+                     FunctionNoise,
+                     Noise,
+                     NoNoise,
+                     WhiteNoise,
+                     make_noise,
+)
 from .params import FIG1_ALPHAS, ModelParams, UnknownParameterError
 from .stepping import DivergenceError, Run, SingularMatrixError, SolverError, Stepper, simulate
 from .tvqp import TVQP, Snapshot, paper_eq25
 
 __all__ = [
     "TVQP", "Snapshot", "paper_eq25", "simulate", "Stepper", "Run", "ModelParams", "MODELS", "NETWORKS",
-    "TABLE1", "FIG1_ALPHAS", "get_spec", "Noise", "NoNoise", "ConstantNoise", "CosineNoise", "WhiteNoise",
+    "TABLE1", "FIG1_ALPHAS", "ModelSpec", "GRADIENT", "ZEROING", "EXACT", "GRADIENT_MODELS",
+    "ZEROING_MODELS", "get_spec", "Noise", "NoNoise", "ConstantNoise", "CosineNoise", "WhiteNoise",
     "CosinePlusWhite", "FunctionNoise", "NOISE_KINDS", "make_noise", "evaluate", "residual",
     "solve_snapshot", "QPError", "SolverError", "DivergenceError", "SingularMatrixError",
     "UnknownParameterError",

@@ -38,44 +38,82 @@ from numba import njit
 from .kkt import kkt_terms
 from .params import PRAGNN_K_MODES, ModelParams, resolve_zeta
 
+# Model families, named (the kernel receives the family code, never a list of kinds).
+GRADIENT, ZEROING, EXACT = "gradient", "zeroing", "exact"
+FAMILY_CODE = {GRADIENT: 0, ZEROING: 1, EXACT: -1}
+
 
 @dataclass(frozen=True)
 class ModelSpec:
-    name: str
-    kind: int  # index into the numba kernel's branch table (-1: not a network)
-    family: str  # "gradient", "zeroing" or "exact"
+    """One entry of the model registry: everything app/, studies and benchmarks need to know.
+
+    Adding a model = one entry here + its branch in :func:`model_rhs` (keyed by ``kind``).
+    """
+
+    name: str  # CLI / config name
+    display: str  # name shown in plots, labels and tables
+    kind: int  # the model's branch in the numba kernel (-1: not a network)
+    family: str  # GRADIENT (explicit ẏ), ZEROING (M ẏ = …, eq. 8/12) or EXACT (per-step QP)
     uses: frozenset  # ModelParams fields the model reads (others are accepted and ignored)
     anti_noise: bool  # requires ζ > Δ when Δ > 0
     fractional: bool  # uses the gain t^{α−1}
-    source: str  # where in the paper
+    source: str  # where in the paper (equation or Table 1 row)
+    color: tuple[int, int, int]  # plot / arm colour, RGB 0–255
+    table1: bool = False  # one of the six models compared in Table 1
+
+    @property
+    def family_code(self) -> int:
+        return FAMILY_CODE[self.family]
+
+    @property
+    def euler_clamp_applies(self) -> bool:
+        """``euler_clamp`` acts on the activation γ(t)Φ(ε): zeroing-type models only.
+
+        For the other families the flag is rejected by :func:`resolve` (ValueError).
+        """
+        return self.family == ZEROING
+
+    @property
+    def is_network(self) -> bool:
+        return self.family != EXACT
+
+    @property
+    def color_hex(self) -> str:
+        return "#{:02x}{:02x}{:02x}".format(*self.color)
 
 
 _COMMON = {"tau", "euler_clamp"}
-MODELS: dict[str, ModelSpec] = {
-    s.name: s
-    for s in (
-        ModelSpec("gnn", 0, "gradient", frozenset({"gamma"}) | _COMMON, False, False, "eq. (6+), §2.2.1"),
-        ModelSpec("znn", 1, "zeroing", frozenset({"gamma"}) | _COMMON, False, False, "eq. (6)–(8), §2.2.2"),
-        ModelSpec("fo-gnn", 2, "gradient", frozenset({"gamma", "alpha", "fo_gnn_alpha", "fo_gnn_eps"}) | _COMMON,
-                  False, False, "Table 1 row 1"),
-        ModelSpec("pragnn", 3, "gradient",
-                  frozenset({"gamma", "t_c", "zeta", "zeta_factor", "gamma2", "gamma3", "pragnn_k"}) | _COMMON,
-                  True, False, "Table 1 row 2"),
-        ModelSpec("sptc-nt-znn", 4, "zeroing", frozenset({"gamma", "t_c", "p", "zeta", "zeta_factor", "xi"}) | _COMMON,
-                  True, False, "Table 1 row 3, with eq. (8)"),
-        ModelSpec("nifznn", 5, "gradient", frozenset({"gamma"}) | _COMMON, False, False, "Table 1 row 4"),
-        ModelSpec("ptc-foznn", 6, "zeroing",
-                  frozenset({"gamma", "t_c", "alpha", "ptc_foznn_alpha", "kappa", "t_floor"}) | _COMMON,
-                  False, True, "Table 1 row 5, with eq. (12)"),
-        ModelSpec("sptc-an-foznn", 7, "zeroing",
-                  frozenset({"gamma", "t_c", "alpha", "zeta", "zeta_factor", "t_floor"}) | _COMMON,
-                  True, True, "eq. (12)–(13), Table 1 row 6"),
-        ModelSpec("qp", -1, "exact", frozenset(), False, False, "exact QP by quadprog (not in the paper)"),
-    )
-}
-NETWORKS = tuple(n for n, s in MODELS.items() if s.kind >= 0)
+_SPECS = (
+    # The six models of Table 1, in the paper's order, then GNN, ZNN and the exact QP.
+    ModelSpec("fo-gnn", "FO-GNN", 2, GRADIENT, frozenset({"gamma", "alpha", "fo_gnn_alpha", "fo_gnn_eps", "tau"}),
+              False, False, "Table 1 row 1", (120, 80, 200), True),
+    ModelSpec("pragnn", "PRAGNN", 3, GRADIENT,
+              frozenset({"gamma", "t_c", "zeta", "zeta_factor", "gamma2", "gamma3", "pragnn_k", "tau"}),
+              True, False, "Table 1 row 2", (130, 150, 20), True),
+    ModelSpec("sptc-nt-znn", "SPTC-NT-ZNN", 4, ZEROING,
+              frozenset({"gamma", "t_c", "p", "zeta", "zeta_factor", "xi"}) | _COMMON,
+              True, False, "Table 1 row 3, with eq. (8)", (20, 160, 200), True),
+    ModelSpec("nifznn", "NIFZNN", 5, GRADIENT, frozenset({"gamma", "tau"}), False, False, "Table 1 row 4",
+              (210, 80, 190), True),
+    ModelSpec("ptc-foznn", "PTC-FOZNN", 6, ZEROING,
+              frozenset({"gamma", "t_c", "alpha", "ptc_foznn_alpha", "kappa", "t_floor"}) | _COMMON,
+              False, True, "Table 1 row 5, with eq. (12)", (240, 140, 20), True),
+    ModelSpec("sptc-an-foznn", "SPTC-AN-FOZNN", 7, ZEROING,
+              frozenset({"gamma", "t_c", "alpha", "zeta", "zeta_factor", "t_floor"}) | _COMMON,
+              True, True, "eq. (12)–(13), Table 1 row 6", (220, 40, 40), True),
+    ModelSpec("gnn", "GNN", 0, GRADIENT, frozenset({"gamma", "tau"}), False, False, "eq. (6+), §2.2.1",
+              (110, 110, 110)),
+    ModelSpec("znn", "ZNN", 1, ZEROING, frozenset({"gamma"}) | _COMMON, False, False, "eq. (6)–(8), §2.2.2",
+              (140, 90, 50)),
+    ModelSpec("qp", "QP (exact)", -1, EXACT, frozenset({"tau"}), False, False,
+              "exact per-step QP (not in the paper)", (30, 160, 70)),
+)
+MODELS: dict[str, ModelSpec] = {s.name: s for s in _SPECS}
+NETWORKS = tuple(n for n, s in MODELS.items() if s.is_network)
 # The six models compared in Table 1, in the paper's order.
-TABLE1 = ("fo-gnn", "pragnn", "sptc-nt-znn", "nifznn", "ptc-foznn", "sptc-an-foznn")
+TABLE1 = tuple(n for n, s in MODELS.items() if s.table1)
+ZEROING_MODELS = tuple(n for n, s in MODELS.items() if s.family == ZEROING)
+GRADIENT_MODELS = tuple(n for n, s in MODELS.items() if s.family == GRADIENT)
 
 
 def get_spec(model: str) -> ModelSpec:
@@ -101,6 +139,9 @@ def resolve(spec: ModelSpec, params: ModelParams, bound: float, dt: float) -> np
     Raises ValueError naming the parameter and its allowed range.
     """
     u = spec.uses
+    if params.euler_clamp and not spec.euler_clamp_applies:
+        raise ValueError(f"euler_clamp applies to the zeroing-type models only "
+                         f"({', '.join(ZEROING_MODELS)}); {spec.name} is {spec.family}-type")
     if not (dt > 0.0 and math.isfinite(dt)):
         raise ValueError(f"dt must be > 0, got {dt}")
     if not (bound >= 0.0 and math.isfinite(bound)):
@@ -191,11 +232,14 @@ def _mt_eps(M, eps, g):
 
 
 @njit(cache=True)
-def model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
-    """Write ẏ of model ``kind`` into ``out``. ``g`` is a scratch vector. Returns a status code."""
+def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
+    """Write ẏ of model ``kind`` (of family code ``family``) into ``out``. ``g`` is scratch.
+
+    Returns a status code (OK, SINGULAR, NONFINITE).
+    """
     size = y.shape[0]
     gamma = prm[P_GAMMA]
-    if kind == 0 or kind == 2 or kind == 3 or kind == 5:  # ---------- gradient family
+    if family == 0:  # ---------------------------------------------- gradient family
         _mt_eps(M, eps, g)
         if kind == 0:  # GNN, eq. (6+)
             for i in range(size):
@@ -300,14 +344,14 @@ def model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
 
 
 @njit(cache=True)
-def euler_step(kind, t, dt, H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, y_prev, delta, prm,
+def euler_step(kind, family, t, dt, H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, y_prev, delta, prm,
                eps, M, dedt, g, ydot, limit):
     """One forward-Euler step y ← y + dt·ẏ of model ``kind``. Returns (status, ‖ε(y_k, t_k)‖).
 
     Status LIMIT: some |y_i| exceeds ``limit`` after the step (the stepper's state_limit).
     """
     res = kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, prm[P_TAU], eps, M, dedt)
-    status = model_rhs(kind, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, ydot)
+    status = model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, ydot)
     if status != OK:
         return status, res
     size = y.shape[0]

@@ -10,7 +10,7 @@ The models read ``bound`` to apply the rule ζ = 5Δ.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

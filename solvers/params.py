@@ -70,7 +70,7 @@ class ModelParams:
     def names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
 
-    def with_(self, **changes) -> "ModelParams":
+    def with_(self, **changes) -> ModelParams:
         unknown = set(changes) - set(self.names())
         if unknown:
             raise UnknownParameterError(

@@ -69,7 +69,7 @@ class Stepper:
         self.state_limit = float(state_limit)
         if not self.dt > 0 or not math.isfinite(self.dt):
             raise ValueError(f"dt must be > 0, got {dt}")
-        self.prm = _m.resolve(self.spec, self.params, self.noise.bound, self.dt) if self.spec.kind >= 0 else None
+        self.prm = _m.resolve(self.spec, self.params, self.noise.bound, self.dt) if self.spec.is_network else None
         self.buf = KKTBuffers(n, m, p)
         self._g = np.zeros(self.size)
         self._ydot = np.zeros(self.size)
@@ -112,13 +112,13 @@ class Stepper:
         t = self.k * self.dt if t is None else t
         if snap.H.shape[0] != self.dims[0] or snap.A.shape[0] != self.dims[1] or snap.C.shape[0] != self.dims[2]:
             raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, stepper dims {self.dims}")
-        if self.spec.kind < 0:
+        if not self.spec.is_network:
             res = self._exact_step(snap, t)
         else:
             delta = self.noise.sample(t, self.k)
             b = self.buf
             status, res = _m.euler_step(
-                self.spec.kind, t, self.dt, snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d,
+                self.spec.kind, self.spec.family_code, t, self.dt, snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d,
                 snap.dH, snap.drho, snap.dA, snap.db, snap.dC, snap.dd, self.y, self.y_prev, delta,
                 self.prm, b.eps, b.M, b.dedt, self._g, self._ydot, self.state_limit)
             if status != _m.OK:
@@ -132,7 +132,7 @@ class Stepper:
         For the exact model ``qp`` the state at t is by definition the QP solution of ``snap``.
         """
         y = self.y
-        if self.spec.kind < 0:
+        if not self.spec.is_network:
             try:
                 y = solve_snapshot(snap)
             except QPError:

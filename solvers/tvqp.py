@@ -14,8 +14,8 @@ instant. The numerical study builds snapshots from a :class:`TVQP`; the robot lo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -49,7 +49,7 @@ class Snapshot:
     def dims(self) -> tuple[int, int, int]:
         return self.H.shape[0], self.A.shape[0], self.C.shape[0]
 
-    def check(self) -> "Snapshot":
+    def check(self) -> Snapshot:
         """Validate shapes and finiteness; raise ValueError naming the offending field."""
         n = self.H.shape[0] if self.H.ndim == 2 else -1
         if self.H.ndim != 2 or self.H.shape != (n, n):

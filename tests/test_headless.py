@@ -24,7 +24,8 @@ def run_json(capsys, *args):
 
 
 def test_json_keys_done(capsys):
-    code, s = run_json(capsys, "--robot", "rizon4", "--path", "heart", "--model", "qp", "--duration", "1", "--period", "10")
+    code, s = run_json(capsys, "--robot", "rizon4", "--path", "heart", "--model", "qp", "--duration", "1",
+                       "--period", "10")
     assert code == 0
     for k in KEYS:
         assert k in s

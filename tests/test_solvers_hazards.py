@@ -7,8 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from solvers import (TVQP, DivergenceError, ModelParams, SingularMatrixError, SolverError, Stepper,
-                     make_noise, paper_eq25, simulate, solve_snapshot)
+from solvers import (
+    TVQP,
+    DivergenceError,
+    ModelParams,
+    SingularMatrixError,
+    SolverError,
+    Stepper,
+    make_noise,
+    paper_eq25,
+    simulate,
+    solve_snapshot,
+)
 from solvers.params import resolve_zeta
 
 ZEROING = ("znn", "sptc-nt-znn", "ptc-foznn", "sptc-an-foznn")
@@ -159,7 +169,7 @@ def test_model_specific_ranges(problem):
 
 
 def test_unknown_model_lists_valid_names(problem):
-    with pytest.raises(ValueError, match=r"unknown model 'sptc'; valid models: gnn, znn"):
+    with pytest.raises(ValueError, match=r"unknown model 'sptc'; valid models: fo-gnn, pragnn, .*sptc-an-foznn, gnn, znn, qp"):
         simulate(problem, model="sptc", t_end=0.01)
     with pytest.raises(ValueError, match="unknown model"):
         Stepper("nope", (2, 1, 4))

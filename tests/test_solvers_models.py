@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solvers import (TABLE1, WhiteNoise, evaluate, make_noise, paper_eq25, simulate,
-                     solve_snapshot)
+from solvers import TABLE1, WhiteNoise, evaluate, make_noise, paper_eq25, simulate, solve_snapshot
 
 T_END = 3.0
 NOISES = {"none": lambda: None, "cos": lambda: make_noise("cos", 0.2), "white": lambda: make_noise("white", 0.5)}
@@ -154,7 +153,8 @@ def test_white_noise_determinism_under_seed(problem):
     assert np.abs(a.y - c.y).max() > 1e-6
     # the same Noise object reused gives the same run again (reset re-seeds it)
     nz = WhiteNoise(0.5)
-    np.testing.assert_array_equal(simulate(problem, noise=nz, seed=7, **kw).y, simulate(problem, noise=nz, seed=7, **kw).y)
+    np.testing.assert_array_equal(simulate(problem, noise=nz, seed=7, **kw).y,
+                                  simulate(problem, noise=nz, seed=7, **kw).y)
 
 
 @pytest.mark.parametrize("model", ["gnn", "znn", "sptc-an-foznn"])
