@@ -107,6 +107,14 @@ class Stepper:
         """The state y_k that the last step acted with (its x is the q̇ a robot should apply)."""
         return self.y_prev
 
+    @property
+    def rhs(self) -> np.ndarray:
+        """ẏ(y_k, t_k) of the last step of a network model (a view of the kernel's buffer).
+
+        Undefined for ``qp`` (it has no ẏ: its state is the QP solution of each snapshot).
+        """
+        return self._ydot
+
     def step(self, snap: Snapshot, t: float | None = None) -> float:
         """Advance y by one Euler step on ``snap`` (the problem at t_k). Returns ‖ε(y_k, t_k)‖₂."""
         t = self.k * self.dt if t is None else t
