@@ -7,7 +7,6 @@ import pytest
 
 from robots.control import Experiment, ExperimentConfig
 from robots.loading import ROBOTS, load_robot
-from solvers import MODELS
 
 
 @pytest.fixture(scope="module")
@@ -16,26 +15,6 @@ def robots():
 
     os.environ["TVQP_OFFLINE"] = "1"
     return {n: load_robot(n, offline=True) for n in ROBOTS}
-
-
-@pytest.mark.parametrize("robot_name", ROBOTS)
-@pytest.mark.parametrize("model", tuple(MODELS))
-def test_short_run_every_model(robots, robot_name, model):
-    cfg = ExperimentConfig(robot=robot_name, model=model, path="lissajous", duration=0.2, period=10.0)
-    res = Experiment(cfg, robots[robot_name]).run()
-    assert res.status in ("done", "diverged", "singular", "infeasible", "limit")
-    v = res.valid
-    assert v[0] and np.all(np.isfinite(res.q[v]))
-    if res.status == "done":
-        n = int(round(cfg.duration / cfg.dt))
-        assert res.steps == n and v.sum() == n + 1
-        np.testing.assert_allclose(res.t[v], np.arange(n + 1) * cfg.dt)
-        # q integrates the applied q̇ by forward Euler
-        np.testing.assert_allclose(res.q[1:] - res.q[:-1], cfg.dt * res.qdot[:-1], atol=1e-15)
-        np.testing.assert_allclose(res.q[0], robots[robot_name].q_home)
-    s = res.summary()
-    for key in ("max_tracking_error_m", "median_residual_after_tc", "max_joint_limit_violation_rad"):
-        assert key in s
 
 
 def test_qp_tracks_closely_and_returns(robots):

@@ -53,6 +53,44 @@ def test_M_and_dedt_near_active_constraint(u, psi):
     assert 0.0 < M[3, 3] < 2.0
 
 
+def moving_constraints() -> TVQP:
+    """Every matrix of eq. (2) moves, C(t) and d(t) included (eq. 25's C and d are constant)."""
+    C0 = np.array([[1.0, 0.2], [-0.3, 1.0], [-1.0, 0.0], [0.4, -1.0]])
+    C1 = np.array([[0.0, 0.5], [0.7, 0.0], [0.2, -0.6], [0.0, 0.3]])
+    d0, d1 = np.array([1.0, 0.8, 1.2, 0.9]), np.array([0.3, -0.2, 0.25, 0.4])
+    return TVQP(
+        H=lambda t: np.array([[2.0 + np.sin(t), 0.3 * np.cos(t)], [0.3 * np.cos(t), 1.5]]),
+        rho=lambda t: np.array([np.cos(2 * t), np.sin(t)]),
+        A=lambda t: np.array([[1.0, np.sin(t)]]), b=lambda t: np.array([0.5 * np.cos(t)]),
+        C=lambda t: C0 + np.sin(3 * t) * C1, d=lambda t: d0 + np.cos(2 * t) * d1,
+        dH=lambda t: np.array([[np.cos(t), -0.3 * np.sin(t)], [-0.3 * np.sin(t), 0.0]]),
+        drho=lambda t: np.array([-2 * np.sin(2 * t), np.cos(t)]),
+        dA=lambda t: np.array([[0.0, np.cos(t)]]), db=lambda t: np.array([-0.5 * np.sin(t)]),
+        dC=lambda t: 3 * np.cos(3 * t) * C1, dd=lambda t: -2 * np.sin(2 * t) * d1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dedt_with_time_varying_C_and_d_matches_central_differences(seed):
+    """∂ε/∂t = N y + σ with the (Π₁ − I)Ċ x and (I − Π₁)ḋ terms of eq. (7), by central differences in t."""
+    problem = moving_constraints()
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(0, 6)
+    snap = problem.snapshot(t)
+    y = rng.normal(size=7) * 0.7
+    y[3:5] = rng.uniform(-0.05, 0.05, size=2)  # two multipliers ψ₁, ψ₂ near 0
+    _, _, dedt, _ = evaluate(snap, y, TAU)
+    fd = fd_time(problem, y, t, 1e-6)
+    np.testing.assert_allclose(dedt, fd, rtol=0, atol=2e-7)
+    # the Ċ and ḋ terms matter here: dropping either breaks the agreement by > 500× the tolerance
+    for name in ("dC", "dd"):
+        z = problem.snapshot(t)
+        getattr(z, name)[...] = 0.0
+        assert np.abs(evaluate(z, y, TAU)[2] - fd).max() > 1e-4, name
+    # and the TVQP's own central differences (no analytic dC, dd given) agree too
+    numeric = TVQP(**{k: problem._fn[k] for k in ("H", "rho", "A", "b", "C", "d")})
+    np.testing.assert_allclose(evaluate(numeric.snapshot(t), y, TAU)[2], fd, rtol=0, atol=2e-7)
+
+
 def test_tvqp_finite_difference_derivatives_match_analytic():
     analytic = paper_eq25()
     fns = {k: analytic._fn[k] for k in ("H", "rho", "A", "b", "C", "d")}
