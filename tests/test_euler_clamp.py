@@ -4,12 +4,16 @@ import numpy as np
 import pytest
 
 from robots.control import Experiment, ExperimentConfig
-from solvers import ModelParams, WhiteNoise, paper_eq25, simulate
+from solvers import WhiteNoise, paper_eq25, simulate
 
 
 def test_clamp_is_off_by_default():
-    assert ModelParams().euler_clamp is False
-    assert ExperimentConfig().euler_clamp is False
+    """Default runs are the literal model: identical to euler_clamp=False, different from the clamp."""
+    P = paper_eq25()
+    kw = dict(model="sptc-an-foznn", t_end=1.5, noise=WhiteNoise(0.5), seed=0)
+    default = simulate(P, **kw)
+    np.testing.assert_array_equal(default.y, simulate(P, euler_clamp=False, **kw).y)
+    assert np.abs(default.y - simulate(P, euler_clamp=True, **kw).y).max() > 1e-4
 
 
 def test_clamp_changes_nothing_for_models_without_overshoot():

@@ -1,4 +1,5 @@
-"""Numerical hazards (DESIGN.md), user errors (ValueError naming the parameter) and run failures."""
+"""Numerical hazards (t^{α−1} at 0, 1/(t_c − t), x/‖x‖ at 0, t_p at ζ = Δ = 0, singular M), user errors
+(ValueError naming the parameter) and run failures."""
 
 from __future__ import annotations
 
@@ -153,8 +154,9 @@ def test_zeta_not_above_delta_raises_for_anti_noise_models(problem, model, zeta)
 
 
 def test_other_models_ignore_zeta_rule(problem):
-    run = simulate(problem, model="ptc-foznn", dt=1e-3, t_end=0.01, noise=make_noise("cos", 0.2), zeta=0.1)
-    assert np.all(np.isfinite(run.y))
+    """ζ ≤ Δ is rejected for the anti-noise models only; PTC-FOZNN does not read ζ at all."""
+    kw = dict(model="ptc-foznn", dt=1e-3, t_end=0.05, noise=make_noise("cos", 0.2))
+    np.testing.assert_array_equal(simulate(problem, zeta=0.1, **kw).y, simulate(problem, **kw).y)
 
 
 def test_model_specific_ranges(problem):
@@ -181,9 +183,9 @@ def test_unknown_kwarg_raises_and_unused_kwargs_are_accepted(problem):
         simulate(problem, model="znn", t_end=0.01, gama=2.0)
     with pytest.raises(TypeError):  # UnknownParameterError is also a TypeError
         simulate(problem, model="znn", t_end=0.01, foo=1)
-    # parameters a model does not read are accepted, even outside another model's range
-    run = simulate(problem, model="gnn", t_end=0.01, alpha=5.0, kappa=3.0, t_c=0.001, p=-1.0)
-    assert np.all(np.isfinite(run.y))
+    # parameters a model does not read are accepted, even outside another model's range, and change nothing
+    run = simulate(problem, model="gnn", t_end=0.05, alpha=5.0, kappa=3.0, t_c=0.001, p=-1.0)
+    np.testing.assert_array_equal(run.y, simulate(problem, model="gnn", t_end=0.05).y)
 
 
 def test_mismatched_shapes(problem):

@@ -133,11 +133,20 @@ def test_problems_without_equality_or_inequality_block(with_eq, with_ineq, dims)
     assert eps.shape == (size,) and M.shape == (size, size) and dedt.shape == (size,)
     np.testing.assert_allclose(M, fd_jacobian(snap, y, 1e-6), atol=1e-8)
     np.testing.assert_allclose(dedt, fd_time(problem, y, t), atol=1e-6)
-    # The exact solver (fixed: quadprog with no constraints at all) and the ZNN-type models work.
+    # The exact solver (quadprog with no constraints at all) and the models work without either block.
     y_star = solve_snapshot(snap)
-    assert y_star.shape == (size,) and np.abs(residual(snap, y_star, TAU)).max() < 1e-6
-    for model in ("znn", "sptc-nt-znn", "ptc-foznn", "sptc-an-foznn", "gnn", "qp"):
-        run = simulate(problem, model=model, dt=1e-3, t_end=1.2)
-        assert run.y.shape == (1201, size) and np.all(np.isfinite(run.y))
-    run = simulate(problem, model="sptc-nt-znn", dt=1e-3, t_end=1.2)
-    assert run.residual[1000] < 1e-4
+    assert np.abs(residual(snap, y_star, TAU)).max() < 1e-6
+    for model, (at_tc, after) in NO_BLOCK_BOUNDS.items():
+        r = simulate(problem, model=model, dt=1e-3, t_end=1.2).residual
+        assert r[1000] < at_tc and r[1001:].max() < after, model
+
+
+# model: bounds on ‖ε(t_c)‖ and max ‖ε‖ over (t_c, 1.2 s]; measured maxima over the three problems above
+NO_BLOCK_BOUNDS = {
+    "znn": (0.3, 0.3),  # 0.151, 0.151 (exponential, not predefined-time)
+    "sptc-nt-znn": (1.2e-8, 3e-3),  # 3.8e-9, 1.1e-3
+    "ptc-foznn": (8e-6, 3e-3),  # 2.5e-6, 1.1e-3
+    "sptc-an-foznn": (8e-6, 5e-3),  # 2.4e-6, 1.7e-3 (ζ = 0: grows after t_c)
+    "gnn": (0.8, 0.8),  # 0.415, 0.415
+    "qp": (1e-6, 1e-4),  # 4.2e-8, 2.3e-5 (the FB perturbation τ at an active row)
+}

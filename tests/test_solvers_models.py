@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solvers import TABLE1, WhiteNoise, evaluate, make_noise, paper_eq25, simulate, solve_snapshot
+from solvers import WhiteNoise, evaluate, make_noise, paper_eq25, simulate, solve_snapshot
 
 T_END = 3.0
 NOISES = {"none": lambda: None, "cos": lambda: make_noise("cos", 0.2), "white": lambda: make_noise("white", 0.5)}
@@ -44,15 +44,20 @@ def post(run):
     return run.t > 1.0 + 5e-4  # samples strictly after t_c
 
 
-def test_public_api_call_from_the_issue(problem):
+def test_readme_simulate_call_records_each_state_and_its_residual(problem):
+    """The README's call: run.residual[k] is ‖ε(y_k, t_k)‖ of the recorded y_k, on the grid t_k = k·dt."""
     run = simulate(problem, model="sptc-an-foznn", dt=1e-3, t_end=10.0, noise=make_noise("white", 0.5), seed=0,
                    y0=None, gamma=2.0, t_c=1.0, alpha=0.5)
-    K, (n, m, p) = 10001, problem.dims
-    assert run.t.shape == (K,) and run.x.shape == (K, n) and run.y.shape == (K, n + m + p)
-    assert run.residual.shape == (K,)
-    assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(10.0)
+    n = problem.dims[0]
+    np.testing.assert_allclose(run.t, np.arange(10001) * 1e-3, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(run.x, run.y[:, :n])
-    assert np.all(np.isfinite(run.y)) and run.bound == 0.5
+    np.testing.assert_array_equal(run.y[0], 0.0)  # y0=None → zeros
+    for k in (0, 1, 999, 1000, 5000, 10000):
+        eps = evaluate(problem.snapshot(run.t[k]), run.y[k])[0]
+        assert run.residual[k] == pytest.approx(np.linalg.norm(eps), rel=1e-12)
+    assert run.bound == 0.5 and run.params.zeta is None  # the rule ζ = 5Δ applies
+    # measured: ‖ε(t_c)‖ = 1.3e-3, median over (t_c, 10 s] 1.3e-3
+    assert run.residual[1000] < 4e-3 and np.median(run.residual[1001:]) < 4e-3
 
 
 # ---------------------------------------------------------------- zeroing type, measured
@@ -115,14 +120,27 @@ def test_sptc_an_foznn_noise_free_states_drift_from_quadprog(runs, x_star):
 
 
 # ---------------------------------------------------------------- gradient type, measured
-@pytest.mark.parametrize("noise", list(NOISES))
-@pytest.mark.parametrize("model,floor", [("gnn", 0.5), ("fo-gnn", 0.5), ("pragnn", 0.4), ("nifznn", 0.04)])
-def test_gradient_models_do_not_converge_on_eq25(runs, model, noise, floor):
-    """At γ = 2 the gradient-type models lag the moving solution: median post-t_c ‖ε‖ measured
-    0.97–1.02 (GNN, FO-GNN, PRAGNN) and 0.14–0.16 (NIFZNN)."""
-    run = runs(model, noise)
-    assert np.median(run.residual[post(run)]) > floor
-    assert run.residual.min() > 1e-2
+# (model, noise): measured (median, min, max) of ‖ε‖ over (t_c, 3 s]. At γ = 2 the gradient-type models
+# lag the moving solution of eq. (25) (‖ε‖ ≈ 1 for GNN, FO-GNN, PRAGNN; ≈ 0.14 for NIFZNN). For scale:
+# a model that never moves (y ≡ 0) has ‖ε‖ = √(1 + sin² 2t) ∈ [1, 1.41].
+GRADIENT_MEASURED = {
+    ("gnn", "none"): (0.997, 0.740, 1.488), ("gnn", "cos"): (1.016, 0.697, 1.502),
+    ("gnn", "white"): (0.999, 0.738, 1.489),
+    ("fo-gnn", "none"): (0.984, 0.726, 1.467), ("fo-gnn", "cos"): (0.999, 0.685, 1.484),
+    ("fo-gnn", "white"): (0.985, 0.724, 1.468),
+    ("pragnn", "none"): (0.997, 0.740, 1.488), ("pragnn", "cos"): (0.981, 0.680, 1.481),
+    ("pragnn", "white"): (0.967, 0.513, 1.390),
+    ("nifznn", "none"): (0.136, 0.053, 0.369), ("nifznn", "cos"): (0.163, 0.088, 0.485),
+    ("nifznn", "white"): (0.139, 0.062, 0.371),
+}
+
+
+@pytest.mark.parametrize("model,noise", list(GRADIENT_MEASURED))
+def test_gradient_models_residual_range_on_eq25(runs, model, noise):
+    """The measured median, min and max of ‖ε‖ after t_c, each within ±20 %."""
+    r = runs(model, noise).residual[post(runs(model, noise))]
+    for got, want in zip((np.median(r), r.min(), r.max()), GRADIENT_MEASURED[model, noise], strict=True):
+        assert 0.8 * want < got < 1.2 * want, (got, want)
 
 
 def test_znn_converges_exponentially_not_in_predefined_time(runs):
@@ -134,12 +152,6 @@ def test_znn_converges_exponentially_not_in_predefined_time(runs):
 def test_pragnn_equals_gnn_without_noise(runs):
     """With Δ = 0 the rule gives γ₃ = ζ = 0 and γ₂ = 0: PRAGNN's k(t) = γ makes it a GNN."""
     np.testing.assert_array_equal(runs("pragnn", "none").y, runs("gnn", "none").y)
-
-
-def test_table1_models_all_finite(runs):
-    for model in TABLE1:
-        for noise in NOISES:
-            assert np.all(np.isfinite(runs(model, noise).y))
 
 
 # ---------------------------------------------------------------- determinism and noise
