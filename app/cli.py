@@ -23,6 +23,44 @@ def _none_or(conv):
     return parse
 
 
+def _type_name(f) -> str:
+    return str(f.type).replace(" ", "")
+
+
+def _parse_bool(text: str) -> bool:
+    low = text.strip().lower()
+    if low in ("1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise ValueError(f"expected a boolean (true/false), got {text!r}")
+
+
+def field_converter(f):
+    """text → value for the ExperimentConfig field ``f`` (``none`` → None where the field is optional)."""
+    typ = _type_name(f)
+    conv = {"str": str, "float": float, "int": int, "bool": _parse_bool}[typ.split("|")[0]]
+    return _none_or(conv) if "None" in typ else conv
+
+
+def parse_assignments(items: list[str]) -> dict:
+    """``["NAME=VALUE", ...]`` → {field: value} for ExperimentConfig fields; ValueError names the bad item."""
+    known = {f.name: f for f in fields(ExperimentConfig)}
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ValueError(f"expected NAME=VALUE, got {it!r}")
+        name, text = (part.strip() for part in it.split("=", 1))
+        name = name.replace("-", "_")
+        if name not in known:
+            raise ValueError(f"unknown parameter {name!r}; valid: {', '.join(known)}")
+        try:
+            out[name] = field_converter(known[name])(text)
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}") from None
+    return out
+
+
 def add_config_flags(group, defaults: ExperimentConfig | None = None, skip: tuple[str, ...] = ()) -> None:
     """Add one flag per ExperimentConfig field (except ``skip``) to an argparse parser or group."""
     defaults = ExperimentConfig() if defaults is None else defaults
@@ -33,13 +71,10 @@ def add_config_flags(group, defaults: ExperimentConfig | None = None, skip: tupl
         if "_" in f.name:
             names.append("--" + f.name)
         kw = dict(dest=f.name, default=getattr(defaults, f.name), help=f.metadata.get("help", ""))
-        typ = str(f.type).replace(" ", "")
-        if typ.startswith("bool"):
+        if _type_name(f).startswith("bool"):
             group.add_argument(*names, action=argparse.BooleanOptionalAction, **kw)
             continue
-        conv = {"str": str, "float": float, "int": int}[typ.split("|")[0]]
-        if "None" in typ:
-            conv = _none_or(conv)
+        conv = field_converter(f)
         if "choices" in f.metadata:
             kw["choices"] = f.metadata["choices"]
         group.add_argument(*names, type=conv, metavar=f.name.upper() if "choices" not in kw else None, **kw)

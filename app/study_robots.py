@@ -1,13 +1,16 @@
-"""§5 study: 2 robots × 3 paths × (the six Table 1 models + qp), headless.
+"""§5 study: every robot × path × (the six Table 1 models + the exact QP), headless.
 
-    python -m app.study_robots [--out out/robots] [--duration 10] [--dt 1e-3] [--robots panda rizon4]
-                               [--paths heart lissajous five-petal] [--models ...] [--set kp=5 ...]
+    python -m app.study_robots [--out out/robots] [--duration 10] [--dt 1e-4] [--robots ...]
+                               [--paths ...] [--models ...] [--set kp=5 ...]
 
 Writes ``results.md`` and ``results.csv`` (one row per run: the summary of
-:meth:`robots.control.ExperimentResult.summary`) and, per robot × path, Figs. 3–8-style PNGs:
-joint angles, joint velocities and tracking error of SPTC-AN-FOZNN, and the residual of every model.
-Every parameter not set here keeps the default of :class:`robots.control.ExperimentConfig`
-(the paper's §5 preset).
+:meth:`robots.control.ExperimentResult.summary`; the Markdown table names the models by their
+display names) and, per robot × path, Figs. 3–8-style PNGs: joint angles, joint velocities and
+tracking error of the paper's model (``solvers.PROPOSED``), and the residual of every model.
+The model list, names and colours come from the registry ``solvers.MODELS``. Every parameter not
+set here keeps the default of :class:`robots.control.ExperimentConfig` (the paper's §5 preset);
+``--set NAME=VALUE`` sets any other field (``--duration`` and ``--dt`` are the same as
+``--set duration=…`` and ``--set dt=…``; giving both is an error).
 """
 
 from __future__ import annotations
@@ -16,17 +19,18 @@ import argparse
 import csv
 import json
 import sys
-from dataclasses import fields, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from app.cli import parse_assignments
 from robots.control import Experiment, ExperimentConfig, ExperimentResult
 from robots.loading import ROBOTS, load_robot
 from robots.paths import PATHS
-from solvers import MODELS, TABLE1
+from solvers import EXACT_MODELS, MODELS, PROPOSED, TABLE1, get_spec
 
-STUDY_MODELS = TABLE1 + ("qp",)
+STUDY_MODELS = TABLE1 + EXACT_MODELS
 COLUMNS = ("robot", "path", "model", "status", "max_tracking_error_m", "rms_tracking_error_m",
            "final_tracking_error_m", "median_residual_after_tc", "max_joint_limit_violation_rad",
            "return_to_start_error_rad", "max_abs_qdot_rad_s", "steps_per_second", "message")
@@ -72,7 +76,7 @@ def plot_experiment(result: ExperimentResult, out_dir, others: dict[str, Experim
         plt.close(fig)
         paths.append(p)
 
-    title = f"{cfg.robot}, {cfg.path}, {cfg.model} ({result.status})"
+    title = f"{cfg.robot}, {cfg.path}, {get_spec(cfg.model).display} ({result.status})"
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for j in range(result.q.shape[1]):
         ax.plot(t, result.q[v, j], label=f"q{j + 1}")
@@ -103,7 +107,9 @@ def plot_experiment(result: ExperimentResult, out_dir, others: dict[str, Experim
         runs.update(others)
     for m, r in runs.items():
         vv = r.valid & np.isfinite(r.residual)
-        ax.semilogy(r.t[vv], np.maximum(r.residual[vv], 1e-12), label=f"{m} ({r.status})", lw=0.8)
+        spec = get_spec(m)
+        ax.semilogy(r.t[vv], np.maximum(r.residual[vv], 1e-12), label=f"{spec.display} ({r.status})", lw=0.8,
+                    color=spec.color_hex)
     ax.axvline(cfg.t_c, color="k", lw=0.6, ls=":")
     ax.set(xlabel="t [s]", ylabel="residual ‖ε(y, t)‖", title=f"{cfg.robot}, {cfg.path}: residuals")
     ax.legend(fontsize=6)
@@ -128,39 +134,31 @@ def write_tables(rows: list[dict], out: Path) -> tuple[Path, Path]:
     short = COLUMNS[:-1]
     lines = ["| " + " | ".join(short) + " |", "|" + "---|" * len(short)]
     for r in rows:
-        lines.append("| " + " | ".join(_fmt(r.get(k)) for k in short) + " |")
+        shown = {**r, "model": get_spec(r["model"]).display} if r.get("model") in MODELS else r
+        lines.append("| " + " | ".join(_fmt(shown.get(k)) for k in short) + " |")
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
 
 
-def _parse_set(items: list[str]) -> dict:
-    known = {f.name: f for f in fields(ExperimentConfig)}
-    out = {}
-    for it in items:
-        if "=" not in it:
-            raise ValueError(f"--set expects NAME=VALUE, got {it!r}")
-        k, val = it.split("=", 1)
-        if k not in known:
-            raise ValueError(f"unknown parameter {k!r}; valid: {', '.join(known)}")
-        typ = str(known[k].type)
-        if val.lower() == "none":
-            out[k] = None
-        elif typ.startswith("bool"):
-            out[k] = val.lower() in ("1", "true", "yes")
-        elif typ.startswith("int"):
-            out[k] = int(val)
-        elif typ.startswith("float"):
-            out[k] = float(val)
-        else:
-            out[k] = val
-    return out
+def study_config(duration: float | None, dt: float | None, assignments: list[str]) -> ExperimentConfig:
+    """The study's base config: ExperimentConfig's defaults, then --duration/--dt, then --set NAME=VALUE.
+
+    Raises ValueError for a bad assignment, a bad value, or a field given both as a flag and in --set.
+    """
+    values = parse_assignments(assignments)
+    for name, flag in (("duration", duration), ("dt", dt)):
+        if flag is not None:
+            if name in values:
+                raise ValueError(f"{name} given twice (--{name} and --set {name}=…)")
+            values[name] = flag
+    return ExperimentConfig(**values).validate()
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m app.study_robots", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="out/robots")
-    ap.add_argument("--duration", type=float, default=ExperimentConfig.duration)
-    ap.add_argument("--dt", type=float, default=ExperimentConfig.dt)
+    ap.add_argument("--duration", type=float, default=None, help=f"T [s] (default {ExperimentConfig.duration:g})")
+    ap.add_argument("--dt", type=float, default=None, help=f"Euler step [s] (default {ExperimentConfig.dt:g})")
     ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=ROBOTS)
     ap.add_argument("--paths", nargs="+", default=list(PATHS), choices=PATHS)
     ap.add_argument("--models", nargs="+", default=list(STUDY_MODELS), choices=tuple(MODELS))
@@ -171,8 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     try:
-        extra = _parse_set(ns.set)
-        base = ExperimentConfig(duration=ns.duration, dt=ns.dt, **extra).validate()
+        base = study_config(ns.duration, ns.dt, ns.set)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -193,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
                 bar.set_postfix_str(f"{robot_name}/{path}/{m}: {s['status']}")
                 bar.update(1)
             if not ns.no_plots:
-                main_model = "sptc-an-foznn" if "sptc-an-foznn" in results else ns.models[0]
+                main_model = PROPOSED if PROPOSED in results else ns.models[0]
                 others = {m: r for m, r in results.items() if m != main_model}
                 plot_experiment(results[main_model], out / "figures", others, prefix=f"{robot_name}_{path}")
     bar.close()

@@ -339,7 +339,11 @@ class Experiment:
     def _finish(self) -> None:
         # final readout at t = T for q_K (no step)
         snap = self.kqp.update(self.q, self.stepper.y[: self.n], self.t)
-        self.residual = self.stepper.residual(snap)
+        try:
+            self.residual = self.stepper.residual(snap, self.t)
+        except solvers.SolverError as exc:  # qp: the QP at t = T has no solution
+            self._fail("infeasible", f"{exc} (final readout at t = T)")
+            return
         self.sigma_min = self.kqp.sigma_min
         if self._rec is not None:
             self._record(self.k, self.q, self.stepper.y[: self.n])

@@ -13,11 +13,14 @@ Layout, after the paper's concepts:
 from .exact import QPError, solve_snapshot
 from .kkt import evaluate, residual
 from .models import (
+                     CLAIM_BASELINE,
                      EXACT,
+                     EXACT_MODELS,
                      GRADIENT,
                      GRADIENT_MODELS,
                      MODELS,
                      NETWORKS,
+                     PROPOSED,
                      TABLE1,
                      ZEROING,
                      ZEROING_MODELS,
@@ -42,7 +45,8 @@ from .tvqp import TVQP, Snapshot, paper_eq25
 __all__ = [
     "TVQP", "Snapshot", "paper_eq25", "simulate", "Stepper", "Run", "ModelParams", "MODELS", "NETWORKS",
     "TABLE1", "FIG1_ALPHAS", "ModelSpec", "GRADIENT", "ZEROING", "EXACT", "GRADIENT_MODELS",
-    "ZEROING_MODELS", "get_spec", "Noise", "NoNoise", "ConstantNoise", "CosineNoise", "WhiteNoise",
+    "ZEROING_MODELS", "EXACT_MODELS", "PROPOSED", "CLAIM_BASELINE",
+    "get_spec", "Noise", "NoNoise", "ConstantNoise", "CosineNoise", "WhiteNoise",
     "CosinePlusWhite", "FunctionNoise", "NOISE_KINDS", "make_noise", "evaluate", "residual",
     "solve_snapshot", "QPError", "SolverError", "DivergenceError", "SingularMatrixError",
     "UnknownParameterError",

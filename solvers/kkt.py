@@ -6,7 +6,10 @@ For y = [x; φ; ψ] ∈ R^{n+m+p} (primal, equality and inequality multipliers):
                 A x − b ;                          (eq. 3 row 2)
                 ψ_FB^τ(d − C x, ψ) ]               (complementarity, eq. 3 row 3, eq. 4)
 
-with ψ_FB^τ(u, v) = u + v − √(u⊙u + v⊙v + τ). Equivalently ε = P(t) y + q(t) of eq. (5).
+with ψ_FB^τ(u, v) = u + v − √(u⊙u + v⊙v + τ). Eq. (5) writes this as f = P(t) y + q(t), but its q
+holds d − n with n = √(m⊙m + ψ⊙ψ + τ), m = d − Cx, which depends on y: the Fischer–Burmeister rows
+are not linear in y, and M = ∂ε/∂y below is not eq. (5)'s P (its last block row is
+[(Π₁ − I)C, 0, I − Π₂], not [−C, 0, I]). Only the first two row blocks are affine in y.
 
 The Jacobian and the partial time derivative are the M(t), N(t), σ(t) of eq. (7):
 

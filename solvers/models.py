@@ -114,6 +114,11 @@ NETWORKS = tuple(n for n, s in MODELS.items() if s.is_network)
 TABLE1 = tuple(n for n, s in MODELS.items() if s.table1)
 ZEROING_MODELS = tuple(n for n, s in MODELS.items() if s.family == ZEROING)
 GRADIENT_MODELS = tuple(n for n, s in MODELS.items() if s.family == GRADIENT)
+EXACT_MODELS = tuple(n for n, s in MODELS.items() if s.family == EXACT)
+# The paper's own model (Table 1's last row), and the one its §4 claim is measured against
+# ("reducing residual error by over 90 % relative to the SPTC-NT-ZNN").
+PROPOSED = "sptc-an-foznn"
+CLAIM_BASELINE = "sptc-nt-znn"
 
 
 def get_spec(model: str) -> ModelSpec:
@@ -208,7 +213,8 @@ def resolve(spec: ModelSpec, params: ModelParams, bound: float, dt: float) -> np
     return prm
 
 
-# Status codes returned by the kernel.
+# Status codes returned by the kernel: OK; SINGULAR (M lost rank: the solve failed on finite input);
+# NONFINITE (ẏ, its right-hand side or the new state is not finite); LIMIT (|y_i| > state_limit).
 OK, SINGULAR, NONFINITE, LIMIT = 0, 1, 2, 3
 
 
@@ -235,7 +241,8 @@ def _mt_eps(M, eps, g):
 def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
     """Write ẏ of model ``kind`` (of family code ``family``) into ``out``. ``g`` is scratch.
 
-    Returns a status code (OK, SINGULAR, NONFINITE).
+    Returns a status code: OK; SINGULAR when the solve of M ẏ = r fails on finite M and r (M has
+    lost rank); NONFINITE when r, M or the computed ẏ is not finite (divergence).
     """
     size = y.shape[0]
     gamma = prm[P_GAMMA]
@@ -333,12 +340,18 @@ def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
         rhs[i] = -dedt[i] - g[i] + delta[i]
     try:
         sol = np.linalg.solve(M, rhs)
-    except Exception:  # noqa: BLE001 - numba raises LinAlgError for a singular M
+    except Exception:  # noqa: BLE001 - numba raises LinAlgError for a singular M and for non-finite input
+        for i in range(size):
+            if not math.isfinite(rhs[i]):
+                return NONFINITE  # the right-hand side blew up: divergence, not a rank problem
+            for j in range(size):
+                if not math.isfinite(M[i, j]):
+                    return NONFINITE
         return SINGULAR
     for i in range(size):
         v = sol[i]
         if not math.isfinite(v):
-            return SINGULAR
+            return NONFINITE  # reported as divergence
         out[i] = v
     return OK
 

@@ -14,13 +14,15 @@ Choices where the paper is silent (all parameters, all documented here and nowhe
   the state stops moving and the network freezes.)
 * ``ptc_foznn_alpha`` – PTC-FOZNN's order (Table 1 row 5); None → same as ``alpha``.
 * ``pragnn_k`` – PRAGNN's k(t) (Table 1 row 2). "constant": k(t) = γ (Table 1 lists the gain
-  γ(t) = γ for PRAGNN); "prescribed": k(t) = γ·t_c/(t_c − t) for t < t_c and γ afterwards.
+  γ(t) = γ for PRAGNN); "prescribed": k(t) = γ·t_c/(t_c − t) for t < t_c and γ afterwards, with the
+  pre-t_c rule and the divisor floor below.
 * ``t_floor`` – the fractional gain t^{α−1} is infinite at t = 0 (hazard). It is evaluated at
   max(t, t_floor); None → t_floor = dt, i.e. the first Euler step uses the gain of t = dt.
-* Near t_c the pre-t_c branches of SPTC-NT-ZNN and SPTC-AN-FOZNN divide by (t_c − t). A step is in
-  the pre-t_c branch when t < t_c − dt/2 (robust to round-off of k·dt), and the divisor is
-  max(t_c − t, dt), so on the Euler grid it is always ≥ dt. After t_c, SPTC-AN-FOZNN divides by
-  (t_p − t); its magnitude is floored at dt the same way.
+* Near t_c the pre-t_c branches of SPTC-NT-ZNN, SPTC-AN-FOZNN and PRAGNN's "prescribed" k(t) divide
+  by (t_c − t). A step is in the pre-t_c branch when t < t_c − dt/2 (robust to round-off of k·dt),
+  and the divisor is max(t_c − t, dt), so on the Euler grid it is always ≥ dt. After t_c,
+  SPTC-AN-FOZNN divides by (t_p − t) ≤ 0; it is replaced by min(t_p − t, −dt), i.e. its magnitude is
+  floored at dt the same way (this matters when t_p = t_c, e.g. ζ = 0, at t = t_c).
 * t_p when ζ(ζ − Δ) = 0 – with Δ = 0 the rule gives ζ = 0 and t_p = (1 − exp(−π/(2√0)))t_c is
   undefined; we use its limit ζ → 0⁺, t_p = t_c.
 * ζ > Δ is required (ValueError) for the anti-noise models (PRAGNN, SPTC-NT-ZNN, SPTC-AN-FOZNN)

@@ -31,11 +31,12 @@ class SolverError(RuntimeError):
 
 
 class DivergenceError(SolverError):
-    """The state became non-finite or exceeded ``state_limit``."""
+    """ẏ (or its right-hand side, or the new state) became non-finite, or |y| exceeded ``state_limit``."""
 
 
 class SingularMatrixError(SolverError):
-    """M(t) was singular (or so ill-conditioned that the solve gave non-finite values)."""
+    """M(t) is singular: the solve of M ẏ = r failed although M and r are finite (zeroing-type
+    models); for ``qp``, the snapshot's QP has no solution."""
 
 
 class Stepper:
@@ -134,24 +135,23 @@ class Stepper:
         self.k += 1
         return res
 
-    def residual(self, snap: Snapshot) -> float:
-        """‖ε(y, t)‖₂ of the current state on ``snap`` (no step).
+    def residual(self, snap: Snapshot, t: float | None = None) -> float:
+        """‖ε(y, t)‖₂ of the current state on ``snap`` (no step; ``t`` only names the instant in errors).
 
-        For the exact model ``qp`` the state at t is by definition the QP solution of ``snap``.
+        For the exact model ``qp`` the state at t is by definition the QP solution of ``snap``; when
+        that QP has no solution this raises :class:`SingularMatrixError` (never a stale residual).
         """
-        y = self.y
-        if not self.spec.is_network:
-            try:
-                y = solve_snapshot(snap)
-            except QPError:
-                pass
+        y = self.y if self.spec.is_network else self._solve_exact(snap, self.t if t is None else t)
         return evaluate(snap, y, self.params.tau, self.buf)[3]
 
-    def _exact_step(self, snap: Snapshot, t: float) -> float:
+    def _solve_exact(self, snap: Snapshot, t: float) -> np.ndarray:
         try:
-            y = solve_snapshot(snap)
+            return solve_snapshot(snap)
         except QPError as exc:
             raise SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k) from exc
+
+    def _exact_step(self, snap: Snapshot, t: float) -> float:
+        y = self._solve_exact(snap, t)
         self.y[:] = y
         self.y_prev[:] = y
         return evaluate(snap, self.y, self.params.tau, self.buf)[3]
@@ -166,7 +166,7 @@ class Stepper:
                 f"{self.model}: M(t) is singular or ill-conditioned at t = {t:.6g} s (step {self.k}); "
                 "check that A(t) and the active rows of C(t) have full row rank", self.model, t, self.k)
         raise DivergenceError(
-            f"{self.model} diverged at t = {t:.6g} s (step {self.k}): the state became non-finite",
+            f"{self.model} diverged at t = {t:.6g} s (step {self.k}): ẏ or the state became non-finite",
             self.model, t, self.k)
 
 

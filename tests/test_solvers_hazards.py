@@ -13,6 +13,7 @@ from solvers import (
     DivergenceError,
     ModelParams,
     SingularMatrixError,
+    Snapshot,
     SolverError,
     Stepper,
     make_noise,
@@ -122,6 +123,49 @@ def test_singular_M_raises_clear_error(model):
     e = exc.value
     assert isinstance(e, SolverError) and e.model == model and e.t == 0.0 and e.step == 0
     assert model in str(e) and "full row rank" in str(e)
+
+
+def snapshot_2d(H=((1.0, 0.0), (0.0, 1.0)), rho=(1.0, 1.0), drho=(0.0, 0.0)) -> Snapshot:
+    """min ½xᵀHx + ρᵀx in R², no constraints, given as one Snapshot (no checks: may hold inf/NaN)."""
+    z2, e, e0 = np.zeros((2, 2)), np.zeros((0, 2)), np.zeros(0)
+    return Snapshot(np.asarray(H, float), np.asarray(rho, float), e, e0, e, e0, z2, np.asarray(drho, float),
+                    e, e0, e, e0)
+
+
+@pytest.mark.parametrize("model", ZEROING)
+@pytest.mark.parametrize("what", ["rhs", "M", "solution"])
+def test_non_finite_is_divergence_not_singular(model, what):
+    """A non-finite right-hand side (here ∂ε/∂t), a non-finite M, or a solve whose result overflows
+    (a denormal pivot) is divergence (DivergenceError), not "singular, check full row rank"."""
+    snap = {"rhs": snapshot_2d(drho=[np.inf, 0.0]), "M": snapshot_2d(H=[[1.0, np.nan], [0.0, 1.0]]),
+            "solution": snapshot_2d(H=[[1e-320, 0.0], [0.0, 1.0]])}[what]
+    st = Stepper(model, (2, 0, 0), dt=1e-3, params=ModelParams(zeta=0.5))
+    with pytest.raises(DivergenceError, match="non-finite") as exc:
+        st.step(snap, 0.5)
+    assert not isinstance(exc.value, SingularMatrixError) and exc.value.step == 0
+
+
+@pytest.mark.parametrize("model", ["gnn", "fo-gnn", "pragnn", "nifznn"])
+def test_non_finite_gradient_step_is_divergence(model):
+    st = Stepper(model, (2, 0, 0), dt=1e-3, params=ModelParams(zeta=0.5))
+    with pytest.raises(DivergenceError, match="non-finite"):
+        st.step(snapshot_2d(rho=[np.inf, 0.0]), 0.5)
+
+
+def test_qp_residual_of_an_infeasible_snapshot_raises_not_stale():
+    """Stepper.residual for ``qp`` solves the snapshot's QP; when it has none it raises (it used to
+    return the residual of the previous solution)."""
+    feasible = TVQP(H=lambda t: np.eye(2), rho=lambda t: np.ones(2), A=lambda t: np.array([[1.0, 0.0]]),
+                    b=lambda t: np.array([0.5]), C=lambda t: np.array([[1.0, 0.0]]), d=lambda t: np.array([1.0]))
+    infeasible = TVQP(H=lambda t: np.eye(2), rho=lambda t: np.ones(2), A=lambda t: np.array([[1.0, 0.0]]),
+                      b=lambda t: np.array([2.0]), C=lambda t: np.array([[1.0, 0.0]]), d=lambda t: np.array([1.0]))
+    st = Stepper("qp", (2, 1, 1))
+    st.step(feasible.snapshot(0.0), 0.0)
+    assert st.residual(feasible.snapshot(0.0)) < 1e-6
+    with pytest.raises(SingularMatrixError, match="qp failed at t = 0.25 s.*no solution"):
+        st.residual(infeasible.snapshot(0.0), 0.25)
+    with pytest.raises(SingularMatrixError, match="no solution"):
+        st.step(infeasible.snapshot(0.0), 0.0)
 
 
 # ---------------------------------------------------------------- bad parameters
