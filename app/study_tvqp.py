@@ -7,18 +7,22 @@ Runs, at the paper's parameters (§4: γ = 2, t_c = 1 s, p = κ = 0.5, ζ = 5Δ,
 (δ = 0, δ = 0.2 cos t, δ = 0.5 n̄(t)):
 
 * the six models of Table 1 (``solvers.TABLE1``; fractional orders α = 0.5 = ModelParams' default);
-* SPTC-AN-FOZNN at the three α of Fig. 1 (``solvers.FIG1_ALPHAS``; the paper does not name them);
-* GNN and ZNN for reference.
+* SPTC-AN-FOZNN (``solvers.PROPOSED``) at the three α of Fig. 1 (``solvers.FIG1_ALPHAS``; the paper
+  does not name them);
+* the other networks of the registry (GNN and ZNN) for reference.
+
+Model lists, display names (table rows, legends) and colours come from the registry ``solvers.MODELS``.
 
 Writes to DIR (default ``out/tvqp``): ``fig1_states.png`` (x₁, x₂ vs t, one column per noise,
 exact x* from quadprog dashed), ``fig2_residuals.png`` (‖ε‖ on a log scale per noise), and
 ``table.md`` / ``table.csv`` with per-run metrics (see :func:`metrics`).
 
 ``--extras`` adds the variants used by REPRODUCTION.md to test where the §4 claims do or do not
-hold: Δt = 1e-4 s for SPTC-AN-FOZNN (α = 0.5) and SPTC-NT-ZNN, Δt = 1e-5 s for SPTC-AN-FOZNN over
-T = 2 s, and the noise-free case with an
-explicit ζ > 0 instead of the rule's ζ = 5Δ = 0. These are parameter changes of the literal
-models, not modified models; they are written to ``extras.md`` / ``extras.csv``.
+hold: Δt = 1e-4 s for SPTC-AN-FOZNN (α = 0.5) and SPTC-NT-ZNN (``solvers.CLAIM_BASELINE``, the model
+the §4 claim compares against), Δt = 1e-5 s for SPTC-AN-FOZNN over T = 2 s, and, for both models,
+the noise-free case with an explicit ζ ∈ {1e-3, 1e-2, 0.1, 1} instead of the rule's ζ = 5Δ = 0.
+These are parameter changes of the literal models, not modified models; they are written to
+``extras.md`` / ``extras.csv``.
 """
 
 from __future__ import annotations
@@ -32,7 +36,20 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers import FIG1_ALPHAS, TABLE1, Run, get_spec, make_noise, paper_eq25, simulate, solve_snapshot
+from solvers import (
+    CLAIM_BASELINE,
+    FIG1_ALPHAS,
+    NETWORKS,
+    PROPOSED,
+    TABLE1,
+    ModelParams,
+    Run,
+    get_spec,
+    make_noise,
+    paper_eq25,
+    simulate,
+    solve_snapshot,
+)
 from solvers.params import resolve_zeta
 
 THRESHOLDS = (1e-3, 1e-5)
@@ -57,28 +74,31 @@ class Case:
 
 
 def paper_cases() -> list[Case]:
-    """The runs of Figs. 1–2: Table 1, SPTC-AN-FOZNN at FIG1_ALPHAS, and GNN/ZNN for reference."""
+    """The runs of Figs. 1–2: Table 1, PROPOSED at FIG1_ALPHAS, and the other networks for reference."""
     cases = []
+    default_alpha = ModelParams().alpha
+    references = tuple(m for m in NETWORKS if m not in TABLE1)
     for key, _, _ in NOISE_CASES:
         for model in TABLE1:
-            label = f"{model} (α=0.5)" if model == "sptc-an-foznn" else model
-            cases.append(Case(model, label, key))
+            label = get_spec(model).display
+            cases.append(Case(model, f"{label} α={default_alpha:g}" if model == PROPOSED else label, key))
         for a in FIG1_ALPHAS:
-            cases.append(Case("sptc-an-foznn", f"sptc-an-foznn α={a:g}", key, {"alpha": a}))
-        cases += [Case("gnn", "gnn", key), Case("znn", "znn", key)]
+            cases.append(Case(PROPOSED, f"{get_spec(PROPOSED).display} α={a:g}", key, {"alpha": a}))
+        cases += [Case(m, get_spec(m).display, key) for m in references]
     return cases
 
 
 def extra_cases() -> list[Case]:
     """Parameter variants that test the claims (see the module docstring)."""
     cases = []
+    name = {m: get_spec(m).display for m in (PROPOSED, CLAIM_BASELINE)}
     for key, _, _ in NOISE_CASES:
-        for model in ("sptc-an-foznn", "sptc-nt-znn"):
-            cases.append(Case(model, f"{model} dt=1e-4", key, dt=1e-4))
-        cases.append(Case("sptc-an-foznn", "sptc-an-foznn dt=1e-5 T=2", key, dt=1e-5, t_end=2.0))
+        for model in (PROPOSED, CLAIM_BASELINE):
+            cases.append(Case(model, f"{name[model]} dt=1e-4", key, dt=1e-4))
+        cases.append(Case(PROPOSED, f"{name[PROPOSED]} dt=1e-5 T=2", key, dt=1e-5, t_end=2.0))
     for z in (1e-3, 1e-2, 1e-1, 1.0):
-        cases.append(Case("sptc-an-foznn", f"sptc-an-foznn ζ={z:g}", "none", {"zeta": z}))
-        cases.append(Case("sptc-nt-znn", f"sptc-nt-znn ζ={z:g}", "none", {"zeta": z}))
+        for model in (PROPOSED, CLAIM_BASELINE):
+            cases.append(Case(model, f"{name[model]} ζ={z:g}", "none", {"zeta": z}))
     return cases
 
 
@@ -102,18 +122,19 @@ def exact_states(problem, t: np.ndarray) -> np.ndarray:
     return np.array([solve_snapshot(problem.snapshot(tk))[:n] for tk in t])
 
 
-def metrics(run: Run, x_star: np.ndarray, t_c: float) -> dict:
-    """Residual and state-error figures of one run (x_star sampled on run.t).
+def series_metrics(t: np.ndarray, r: np.ndarray, x: np.ndarray, x_star: np.ndarray, t_c: float) -> dict:
+    """Residual and state-error figures of one sampled series (a pure function of its arrays).
 
-    eps_tc: ‖ε‖ at the sample t = t_c; eps_min_pre: min ‖ε‖ over [0, t_c];
-    eps_med_post / eps_max_post: median / max ‖ε‖ over (t_c, T]; eps_end: ‖ε(T)‖;
-    t_first_X / t_stay_X: first time ‖ε‖ < X / time from which it stays below X;
-    err_max_post / err_med_post: max / median over t ∈ (t_c, T] of max_i |x_i − x*_i|.
+    t: (K,) uniform grid from 0; r: (K,) ‖ε(t_k)‖; x, x_star: (K, n) states and exact solution.
+    eps_tc: ‖ε‖ at the sample nearest t = t_c (index round(t_c/Δt)); eps_min_pre: min ‖ε‖ over the
+    samples up to and including it; eps_med_post / eps_max_post: median / max ‖ε‖ over the samples
+    after it; eps_end: the last ‖ε‖; t_first_X / t_stay_X: first time ‖ε‖ < X / time from which it
+    stays below X (nan if never); err_med_post / err_max_post: median / max over the samples after
+    t_c of max_i |x_i − x*_i|.
     """
-    t, r = run.t, run.residual
     k_c = int(round(t_c / (t[1] - t[0])))
-    post = t > t[k_c]
-    err = np.abs(run.x - x_star).max(axis=1)
+    post = np.arange(t.size) > k_c
+    err = np.abs(x - x_star).max(axis=1)
     out = {
         "eps_tc": float(r[k_c]),
         "eps_min_pre": float(r[: k_c + 1].min()),
@@ -127,6 +148,11 @@ def metrics(run: Run, x_star: np.ndarray, t_c: float) -> dict:
         out[f"t_first_{thr:g}"] = first_below(t, r, thr)
         out[f"t_stay_{thr:g}"] = stays_below(t, r, thr)
     return out
+
+
+def metrics(run: Run, x_star: np.ndarray, t_c: float) -> dict:
+    """:func:`series_metrics` of a run (x_star sampled on run.t)."""
+    return series_metrics(run.t, run.residual, run.x, x_star, t_c)
 
 
 def run_cases(cases: list[Case], t_end: float, dt: float, seed: int, progress: bool = True):
@@ -148,15 +174,16 @@ def run_cases(cases: list[Case], t_end: float, dt: float, seed: int, progress: b
     return results, x_star
 
 
+REDUCTION = "reduction_vs_" + CLAIM_BASELINE.replace("-", "_")
 COLUMNS = ("noise", "run", "dt", "T", "zeta", "eps_tc", "eps_min_pre", "eps_med_post", "eps_max_post", "eps_end",
            "t_first_0.001", "t_stay_0.001", "t_first_1e-05", "t_stay_1e-05", "err_med_post", "err_max_post",
-           "reduction_vs_sptc_nt_znn")
+           REDUCTION)
 
 
 def table_rows(results) -> list[dict]:
-    """One row per run; reduction_vs_sptc_nt_znn = 1 − median post-t_c ‖ε‖ / SPTC-NT-ZNN's (same noise, same dt)."""
+    """One row per run; the reduction column = 1 − median post-t_c ‖ε‖ / CLAIM_BASELINE's (same noise, same dt)."""
     ref = {(c.noise, r.t[1] - r.t[0]): m["eps_med_post"] for c, r, m in results
-           if c.model == "sptc-nt-znn" and not c.params and c.t_end is None}
+           if c.model == CLAIM_BASELINE and not c.params and c.t_end is None}
     rows = []
     for c, r, m in results:
         dt = float(r.t[1] - r.t[0])
@@ -166,7 +193,7 @@ def table_rows(results) -> list[dict]:
             "noise": {k: lab for k, lab, _ in NOISE_CASES}[c.noise], "run": c.label, "dt": dt,
             "T": float(r.t[-1]),
             "zeta": zeta, **m,
-            "reduction_vs_sptc_nt_znn": (1.0 - m["eps_med_post"] / base) if base else math.nan,
+            REDUCTION: (1.0 - m["eps_med_post"] / base) if base else math.nan,
         })
     return rows
 
@@ -194,7 +221,27 @@ def write_tables(rows: list[dict], stem: Path) -> None:
     stem.with_suffix(".md").write_text(
         "‖ε‖ = KKT residual (eq. 5) at the sample; post = over (t_c, T]; err = max_i |x_i − x*_i| with x* from "
         "quadprog; t_first/t_stay = first time below / time from which it stays below the threshold (– never); "
-        "reduction = 1 − median post-t_c ‖ε‖ / SPTC-NT-ZNN's.\n\n" + "\n".join(lines) + "\n")
+        f"reduction = 1 − median post-t_c ‖ε‖ / {get_spec(CLAIM_BASELINE).display}'s.\n\n" + "\n".join(lines) + "\n")
+
+
+def case_styles(cases: list[Case]) -> tuple[dict[str, tuple], dict[str, object]]:
+    """Line colour (RGB in [0, 1]) and dash per case label: each model's registry colour; the
+    variants of one model (the α of Fig. 1) get shades of it, from darker to lighter, and dashes."""
+    colors: dict[str, tuple] = {}
+    dashes: dict[str, object] = {}
+    by_model: dict[str, list[str]] = {}
+    for c in cases:
+        by_model.setdefault(c.model, [])
+        if c.label not in by_model[c.model]:
+            by_model[c.model].append(c.label)
+    for model, labels in by_model.items():
+        rgb = np.array(get_spec(model).color) / 255.0
+        for i, lab in enumerate(labels):
+            f = 0.0 if len(labels) == 1 else -0.35 + 0.7 * i / (len(labels) - 1)  # < 0: darker, > 0: lighter
+            target = 1.0 if f > 0 else 0.0
+            colors[lab] = tuple(float(v) for v in rgb + abs(f) * (target - rgb))
+            dashes[lab] = "-" if i == 0 else (0, (4, 1.5 * i))
+    return colors, dashes
 
 
 def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path]:
@@ -205,14 +252,7 @@ def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path
     import matplotlib.pyplot as plt
 
     paper = [(c, r) for c, r, _ in results if r.t[1] - r.t[0] == dt]
-    labels = list(dict.fromkeys(c.label for c, _ in paper))
-    # one distinct colour per model; the SPTC-AN-FOZNN α variants share red shades and differ in dash
-    base = [lab for lab in labels if not lab.startswith("sptc-an-foznn")]
-    variants = [lab for lab in labels if lab.startswith("sptc-an-foznn")]
-    palette = [plt.cm.tab10(i) for i in (0, 1, 2, 4, 5, 6, 7, 8, 9)]  # tab10 without its red
-    colors = {lab: palette[i % len(palette)] for i, lab in enumerate(base)}
-    colors.update({lab: plt.cm.Reds(0.45 + 0.55 * i / max(1, len(variants) - 1)) for i, lab in enumerate(variants)})
-    dashes = {lab: (0, (4, 1.5 * i)) if i else "-" for i, lab in enumerate(variants)}
+    colors, dashes = case_styles([c for c, _ in paper])
     ncol = len(NOISE_CASES)
     paths = []
     # Fig. 1: states.
@@ -222,7 +262,7 @@ def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path
             if c.noise != key:
                 continue
             for i in range(2):
-                axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], ls=dashes.get(c.label, "-"), lw=0.9,
+                axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], ls=dashes[c.label], lw=0.9,
                                 label=c.label)
         t = paper[0][1].t
         for i in range(2):
@@ -243,7 +283,7 @@ def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path
         ax = axes[0, j]
         for c, r in paper:
             if c.noise == key:
-                ax.semilogy(r.t, np.maximum(r.residual, 1e-16), color=colors[c.label], ls=dashes.get(c.label, "-"),
+                ax.semilogy(r.t, np.maximum(r.residual, 1e-16), color=colors[c.label], ls=dashes[c.label],
                             lw=0.9, label=c.label)
         ax.axvline(paper[0][1].params.t_c, color="grey", ls=":", lw=1)
         ax.set_title(title)
