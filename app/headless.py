@@ -6,7 +6,8 @@ them with defaults and choices. Extra flags:
 
   --json         print one JSON object (the run's summary) instead of the readable summary
   --plot DIR     write Figs. 3–8-style PNGs (joint angles, joint velocities, tracking error, residual)
-  --compare      also run the six Table 1 models and qp, for the residual-of-each-model figure
+  --compare      also run the six Table 1 models and the exact QP (app.study_robots.STUDY_MODELS),
+                 for the residual-of-each-model figure
 
 Exit codes: 0 the run reached T within the joint limits; 1 it diverged, hit a singular pose, left
 the joint limits, became infeasible or the path was out of reach; 2 a usage error (unknown name,
@@ -22,6 +23,7 @@ import sys
 
 from app.cli import add_config_flags, config_from_args
 from robots.control import Experiment
+from solvers import get_spec
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,7 +58,7 @@ def format_summary(s: dict) -> str:
         return "n/a" if v is None else f"{v:{fmt}}{unit}"
 
     lines = [
-        f"{s['robot']} / {s['path']} / {s['model']}  ({s['robot_source']})",
+        f"{s['robot']} / {s['path']} / {get_spec(s['model']).display}  ({s['robot_source']})",
         f"  status                   {s['status']}: {s['message']}",
         f"  tracking error  max      {g('max_tracking_error_m', ' m')}",
         f"                  rms      {g('rms_tracking_error_m', ' m')}",
@@ -109,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(format_summary(summary))
         for m, c in summary.get("compare", {}).items():
-            print(f"  compare {m:14s} {c['status']:9s} max err {c['max_tracking_error_m']} "
+            print(f"  compare {get_spec(m).display:14s} {c['status']:9s} max err {c['max_tracking_error_m']} "
                   f"median residual {c['median_residual_after_tc']}")
         for p in summary.get("figures", []):
             print(f"  wrote {p}")

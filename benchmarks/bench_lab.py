@@ -6,6 +6,9 @@ server.atomic() batch), solver steps per second, the real-time factor, and this 
 (psutil if available, else os.times()). Prints one line per configuration and a JSON summary.
 
     python -m benchmarks.bench_lab [--seconds 8] [--models sptc-an-foznn,qp]
+
+The default configurations come from the registry (solvers): the exact QP alone, the paper's
+model beside it, and every zeroing-type Table 1 model beside it.
 """
 
 from __future__ import annotations
@@ -21,6 +24,14 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def default_configurations() -> str:
+    from solvers import EXACT_MODELS, PROPOSED, TABLE1, ZEROING_MODELS
+
+    exact = EXACT_MODELS[0]
+    zeroing = [m for m in TABLE1 if m in ZEROING_MODELS]
+    return ";".join([exact, f"{PROPOSED},{exact}", ",".join([*zeroing, exact])])
 
 
 def cpu_seconds() -> float:
@@ -72,7 +83,7 @@ def measure(models: list[str], seconds: float, speed: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=8.0)
-    ap.add_argument("--models", default="qp;sptc-an-foznn,qp;sptc-an-foznn,sptc-nt-znn,ptc-foznn,qp",
+    ap.add_argument("--models", default=default_configurations(),
                     help="';'-separated configurations, each a ','-separated model list")
     ap.add_argument("--speeds", default="1×,max")
     args = ap.parse_args()

@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from robots.control import Experiment, ExperimentConfig  # noqa: E402
 from robots.loading import load_robot  # noqa: E402
-from solvers import MODELS  # noqa: E402
+from solvers import EXACT_MODELS, MODELS, get_spec  # noqa: E402
 
 
 def time_block(ex: Experiment, steps: int) -> float:
@@ -66,7 +66,8 @@ def main(argv=None) -> int:
                      "p10": float(np.percentile(rates, 10)), "p90": float(np.percentile(rates, 90)),
                      "us_per_step": 1e6 / float(np.median(rates))})
     # the snapshot build alone
-    ex = Experiment(ExperimentConfig(robot=ns.robot, path=ns.path, model="qp"), robot)
+    baseline = EXACT_MODELS[0]  # the exact QP: the reference every network is compared with
+    ex = Experiment(ExperimentConfig(robot=ns.robot, path=ns.path, model=baseline), robot)
     q, x = ex.q.copy(), np.full(ex.n, 0.1)
     for _ in range(500):
         ex.kqp.update(q, x, 0.5)
@@ -75,13 +76,13 @@ def main(argv=None) -> int:
     for k in range(n):
         ex.kqp.update(q, x, k * 1e-3)
     snap_us = (time.perf_counter() - tic) / n * 1e6
-    qp_rate = next(r["median_steps_per_s"] for r in rows if r["model"] == "qp")
+    qp_rate = next(r["median_steps_per_s"] for r in rows if r["model"] == baseline)
     print(f"Robot loop, {ns.robot} / {ns.path}, {ns.steps} steps × {ns.repeats} blocks, median\n")
-    print("| model | steps/s (median) | p10 | p90 | µs/step | vs qp |")
+    print(f"| model | steps/s (median) | p10 | p90 | µs/step | vs {get_spec(baseline).display} |")
     print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['model']} | {r['median_steps_per_s']:,.0f} | {r['p10']:,.0f} | {r['p90']:,.0f} | "
-              f"{r['us_per_step']:.1f} | {r['median_steps_per_s'] / qp_rate:.2f}× |")
+        print(f"| {get_spec(r['model']).display} | {r['median_steps_per_s']:,.0f} | {r['p10']:,.0f} | "
+              f"{r['p90']:,.0f} | {r['us_per_step']:.1f} | {r['median_steps_per_s'] / qp_rate:.2f}× |")
     print(f"\nsnapshot build alone (Pinocchio J, J̇, FK + eq. 26–27 assembly): {snap_us:.1f} µs")
     out = Path(ns.out)
     out.parent.mkdir(parents=True, exist_ok=True)

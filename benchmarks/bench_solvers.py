@@ -34,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import solvers  # noqa: E402
-from solvers import NETWORKS, Snapshot, Stepper, make_noise, paper_eq25, simulate  # noqa: E402
+from solvers import MODELS, Snapshot, Stepper, get_spec, make_noise, paper_eq25, simulate  # noqa: E402
 
 TARGET_ROBOT = 50_000.0  # steps/s per model on one core, robot-sized case
 
@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="timed repeats per figure (median reported)")
     ap.add_argument("--steps", type=int, default=20_000, help="Stepper.step calls per repeat")
     ap.add_argument("--sim-t-end", type=float, default=2.0, help="simulate() horizon [s] per repeat (dt = 1e-3)")
-    ap.add_argument("--models", nargs="*", default=list(NETWORKS) + ["qp"], help="models to time")
+    ap.add_argument("--models", nargs="*", default=list(MODELS), choices=tuple(MODELS), help="models to time")
     ap.add_argument("--out", default="out/bench_solvers.json", help="JSON output path")
     a = ap.parse_args(argv)
 
@@ -101,12 +101,14 @@ def main(argv: list[str] | None = None) -> int:
     robot = robot_snapshot()
     rows = []
     for model in a.models:
-        steps = a.steps if model != "qp" else max(2000, a.steps // 10)
+        network = get_spec(model).is_network  # the exact QP is slower and takes no noise: fewer steps
+        steps = a.steps if network else max(2000, a.steps // 10)
         row = {
             "model": model,
+            "display": get_spec(model).display,
             "eq25_step": time_stepper(model, eq25, steps, a.repeats),
             "eq25_step_white_noise": time_stepper(model, eq25, steps, a.repeats, make_noise("white", 0.5))
-            if model != "qp" else None,
+            if network else None,
             "eq25_simulate": time_simulate(model, a.sim_t_end, max(3, a.repeats // 2)),
             "robot_step": time_stepper(model, robot, steps, a.repeats),
         }
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
           f"robot n=7,m=3,p=14 Stepper.step | ≥ {TARGET_ROBOT:,.0f}? |")
     print("|---|---:|---:|---:|---:|:---:|")
     for r in rows:
-        print(f"| {r['model']} | {f(r['eq25_step'])} | {f(r['eq25_step_white_noise'])} | {f(r['eq25_simulate'])} "
+        print(f"| {r['display']} | {f(r['eq25_step'])} | {f(r['eq25_step_white_noise'])} | {f(r['eq25_simulate'])} "
               f"| {f(r['robot_step'])} | {'yes' if r['robot_meets_target'] else 'no'} |")
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
