@@ -215,7 +215,8 @@ class Experiment:
         self.q = np.zeros(n)
         self.qdot = np.zeros(n)
         self._q_prev = np.zeros(n)
-        self._rec = None  # the recording buffers of run(), else None (step() then keeps no history)
+        # the recording buffers of run(), else None (step() then keeps no history)
+        self._rec: tuple[np.ndarray, ...] | None = None
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -354,6 +355,7 @@ class Experiment:
             self.message = f"reached T = {self.config.duration:g} s"
 
     def _record(self, k: int, q: np.ndarray, x: np.ndarray) -> None:
+        assert self._rec is not None
         t, qs, qd, w, p, res, sig = self._rec
         t[k] = k * self.config.dt
         qs[k] = q

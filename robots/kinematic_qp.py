@@ -133,8 +133,8 @@ def _assemble(q, x, q0, iota, J6, dJ6, p, w, wd, wdd, kp, vmin, vmax, xi1, xi2, 
     b00, b11, b22 = (g00 - tr) / pp, (g11 - tr) / pp, (g22 - tr) / pp
     b01, b02, b12 = g01 / pp, g02 / pp, g12 / pp
     detb = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02)
-    r = max(-1.0, min(1.0, detb / 2.0))
-    phi = math.acos(r) / 3.0
+    half_det = max(-1.0, min(1.0, detb / 2.0))
+    phi = math.acos(half_det) / 3.0
     return tr + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
 
 

@@ -17,6 +17,7 @@ def robots():
     return {n: load_robot(n, offline=True) for n in ROBOTS}
 
 
+@pytest.mark.slow
 def test_qp_tracks_closely_and_returns(robots):
     """The exact QP baseline: sub-millimetre tracking, joints within limits, back near q0 (ρ term)."""
     cfg = ExperimentConfig(robot="rizon4", path="heart", model="qp")
@@ -28,6 +29,7 @@ def test_qp_tracks_closely_and_returns(robots):
     assert s["max_abs_qdot_rad_s"] <= 0.65 + 1e-9
 
 
+@pytest.mark.slow
 def test_paper_joint_limits_never_violated(robots):
     """§5.1's joint limits, full-length run with a network that finishes (sptc-nt-znn) and with qp."""
     for model in ("sptc-nt-znn", "qp"):

@@ -78,6 +78,7 @@ def test_out_of_range_value_exit_2(capsys):
     assert "kappa1" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_readable_summary_and_plots(capsys, tmp_path):
     code = main(["--robot", "rizon4", "--model", "qp", "--duration", "0.5", "--period", "10", "--plot", str(tmp_path)])
     out = capsys.readouterr().out
