@@ -20,8 +20,8 @@ Sources, in order (``robot.source`` says which one was used):
   failure), the network is never touched:
     * panda: the Panda of the example-robot-data wheel (``cmeel.prefix/share/example-robot-data``),
       the same description robot_descriptions clones (a newer release of it).
-    * rizon4: ``robots/urdf/rizon4.urdf``, written from the manufacturer's figures in
-      shared/robots/rizon4-kinematics.md, with primitive geometry (spheres and cylinders).
+    * rizon4: ``robots/urdf/rizon4.urdf``, written from the manufacturer's published figures (Flexiv's
+      robot description, Apache-2.0, and its RDK), with primitive geometry (spheres and cylinders).
 
 End effector (choice documented here): the Panda's hand TCP ``panda_hand_tcp`` (0.1034 m along
 the hand's z axis, between the fingertips; added as a Pinocchio frame if a URDF lacks it), the

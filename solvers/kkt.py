@@ -20,7 +20,7 @@ where m_ = d − Cx, n_ = √(m_⊙m_ + ψ⊙ψ + τ), Π₁ = diag(m_ ⊘ n_), 
 Since τ > 0, n_ > 0 and no division is singular.
 
 The hot-path kernel :func:`kkt_terms` is compiled with numba and writes into caller-owned
-buffers, so a step allocates nothing.
+buffers, so evaluating ε, M and ∂ε/∂t allocates nothing.
 """
 
 from __future__ import annotations

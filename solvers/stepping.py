@@ -198,7 +198,8 @@ def simulate(problem: TVQP, model: str = "sptc-an-foznn", dt: float = 1e-3, t_en
     ``noise``: None, a :class:`~solvers.noise.Noise`, a kind name, or a callable of t returning a
     float that is added to every component (its bound Δ is taken as max |δ(t_k)| on the grid).
     ``params``: any :class:`~solvers.params.ModelParams` field (γ, t_c, α, ζ, …); fields the model
-    does not use are ignored, unknown names raise. ``zeta`` defaults to the rule ζ = 5Δ.
+    does not use are ignored, except ``euler_clamp=True``, which only the zeroing-type models accept
+    (ValueError otherwise); unknown names raise. ``zeta`` defaults to the rule ζ = 5Δ.
     """
     if not isinstance(problem, TVQP):
         raise ValueError(f"problem must be a solvers.TVQP, got {type(problem).__name__}")

@@ -29,7 +29,8 @@ class Snapshot:
     """The TVQP data of eq. (2) at one instant t, and their time derivatives (eq. 7's N and σ).
 
     Shapes: H (n,n), rho (n,), A (m,n), b (m,), C (p,n), d (p,); dH … dd the same shapes.
-    All arrays are float64 and C-contiguous (the hot path passes them straight to numba).
+    The arrays must be float64 and C-contiguous (the hot path passes them straight to numba);
+    :meth:`TVQP.snapshot` builds them so, and :meth:`check` validates shapes and finiteness only.
     """
 
     H: np.ndarray

@@ -25,7 +25,7 @@ import math
 import numpy as np
 import pytest
 
-from solvers import MODELS, NETWORKS, ModelParams, Noise, Snapshot, Stepper, evaluate
+from solvers import EXACT_MODELS, MODELS, NETWORKS, ModelParams, Noise, Snapshot, Stepper, evaluate
 
 RTOL = 1e-10
 
@@ -199,8 +199,7 @@ def cases(model):
 
 @pytest.mark.parametrize("model", NETWORKS)
 def test_reference_rhs_matches_kernel(model):
-    assert set(NETWORKS) == set(MODELS) - {"qp"}  # every network has a reference branch
-    worst = 0.0
+    worst = 0.0  # (a network without a branch in ref_rhs fails here: the reference covers the registry)
     for ci, (_, variant, zc, t) in enumerate(cases(model)):
         rng = np.random.default_rng(1000 * NETWORKS.index(model) + ci)
         dims = [(3, 1, 4), (4, 2, 3), (2, 0, 3), (3, 1, 0)][ci % 4]
@@ -236,6 +235,13 @@ def test_reference_rhs_short_tc_and_fine_dt(model):
         ref = ref_rhs(model, s, y, y, k * dt, dt, delta, 2.0, P)
         got = kernel_rhs(model, s, y, y, k * dt, dt, delta, 2.0, P)
         assert rel_err(got, ref) <= RTOL, f"{model} k={k}: {rel_err(got, ref):.2e}"
+
+
+def test_reference_covers_every_registry_entry():
+    """Every network has its own kernel branch (distinct kinds); the non-networks are the exact QP."""
+    kinds = [MODELS[m].kind for m in NETWORKS]
+    assert len(set(kinds)) == len(kinds) and -1 not in kinds
+    assert [m for m in MODELS if m not in NETWORKS] == list(EXACT_MODELS) == ["qp"]
 
 
 @pytest.mark.parametrize("seed", range(4))

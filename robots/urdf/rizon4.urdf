@@ -1,8 +1,8 @@
 <?xml version="1.0"?>
 <!-- Flexiv Rizon 4, kinematics only, with primitive geometry (spheres at the joints, cylinders
      along the links) for offline use. Joint origins, axes, position/velocity/effort limits and link
-     masses are the manufacturer's figures as collected in shared/robots/rizon4-kinematics.md
-     (from flexiv_description, Apache-2.0). Link inertias are NOT the manufacturer's: each is a
+     masses are the manufacturer's published figures (flexiv_description, Apache-2.0, and the
+     Flexiv RDK). Link inertias are NOT the manufacturer's: each is a
      placeholder solid sphere of the link's mass (radius 0.1 m) at the link origin; this model is for
      kinematics, not dynamics. Real meshes: robot_descriptions' rizon4_description. -->
 <robot name="rizon4">
