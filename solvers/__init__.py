@@ -7,10 +7,12 @@ Layout, after the paper's concepts:
   models    GNN, ZNN and the six models of Table 1 (eq. 6–13)
   noise     δ(t) with its bound Δ
   stepping  forward Euler: Stepper (one step at a time) and simulate()
-  exact     the exact QP optimum by quadprog (ground truth and the ``qp`` baseline)
+  exact     the exact QP optimum by daqp or quadprog (ground truth and the ``qp`` baseline)
+  kkt_reduced  the structured solve of M ẏ = r (complementarity rows eliminated, no dense M)
+  kernel    one compiled Euler step of a network model on one workspace
 """
 
-from .exact import QPError, solve_snapshot
+from .exact import QP_SOLVERS, QPError, QPSolver, solve_snapshot
 from .kkt import evaluate, residual
 from .models import (
                      EXACT,
@@ -44,6 +46,6 @@ __all__ = [
     "TABLE1", "FIG1_ALPHAS", "ModelSpec", "GRADIENT", "ZEROING", "EXACT", "GRADIENT_MODELS",
     "ZEROING_MODELS", "get_spec", "Noise", "NoNoise", "ConstantNoise", "CosineNoise", "WhiteNoise",
     "CosinePlusWhite", "FunctionNoise", "NOISE_KINDS", "make_noise", "evaluate", "residual",
-    "solve_snapshot", "QPError", "SolverError", "DivergenceError", "SingularMatrixError",
+    "solve_snapshot", "QPSolver", "QP_SOLVERS", "QPError", "SolverError", "DivergenceError", "SingularMatrixError",
     "UnknownParameterError",
 ]

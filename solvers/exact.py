@@ -1,39 +1,102 @@
-"""Exact solution of one TVQP snapshot by an established QP solver (quadprog, Goldfarb–Idnani).
+"""Exact solution of one TVQP snapshot by an established QP solver: daqp (default) or quadprog.
 
-Used as the ground truth x*(t) of the §4 study and as the ``qp`` baseline of the robot loop.
-quadprog solves  min ½xᵀGx − aᵀx  s.t.  Cqᵀx ≥ bq  (first ``meq`` rows equalities), so eq. (2)
-maps to G = H, a = −ρ, Cq = [Aᵀ, −Cᵀ], bq = [b, −d]. Its multipliers λ ≥ 0 give eq. (3)'s
-φ = −λ_eq and ψ = λ_ineq, so y* = [x*; φ*; ψ*] zeroes the KKT residual up to the FB perturbation τ.
+Used as the ground truth x*(t) of the §4 study and as the ``qp`` baseline of the robot loop. Both
+return y* = [x*; φ*; ψ*] in the sign convention of eq. (3) (H x + ρ + Aᵀφ + Cᵀψ = 0, ψ ≥ 0), which
+zeroes the KKT residual up to the FB perturbation τ.
+
+* ``daqp`` (Arnström, Bemporad, Axehill 2022; dual active set with recursive LDLᵀ updates) solves
+  min ½xᵀHx + fᵀx s.t. bl ≤ A_d x ≤ bu, rows flagged 5 being equalities, with H x + f + A_dᵀλ = 0.
+  So eq. (2) maps to f = ρ, A_d = [A; C], bu = [b; d], bl = [b; −∞], and φ = λ_eq, ψ = λ_ineq.
+  Settings (our choice, the paper uses no QP solver): ``primal_tol = 1e-10`` (daqp's default 1e-6
+  would accept constraint violations that large; with 1e-10 daqp and quadprog agree to ~1e-13 on
+  random robot-sized problems), ``eps_prox = 0`` (no proximal regularisation: H must be positive
+  definite, as for quadprog, and a non-convex H is an error rather than silently regularised).
+* ``quadprog`` (Goldfarb–Idnani) solves min ½xᵀGx − aᵀx s.t. Cqᵀx ≥ bq (first ``meq`` rows
+  equalities), so G = H, a = −ρ, Cq = [Aᵀ, −Cᵀ], bq = [b, −d]; its multipliers λ ≥ 0 give
+  φ = −λ_eq and ψ = λ_ineq. Kept as the cross-check of daqp in the tests.
+
+An infeasible snapshot, or an H that is not positive definite, raises :class:`QPError`.
 """
 
 from __future__ import annotations
 
+import daqp
 import numpy as np
 import quadprog
 
 from .tvqp import Snapshot
+
+QP_SOLVERS = ("daqp", "quadprog")
+DAQP_SETTINGS = {"primal_tol": 1e-10, "eps_prox": 0.0}
+_DAQP_EXIT = {-1: "infeasible constraints", -2: "cycling", -3: "unbounded", -4: "iteration limit",
+              -5: "H is not positive definite", -6: "overdetermined initial active set"}
 
 
 class QPError(ValueError):
     """The snapshot's QP has no solution (inconsistent constraints) or H is not positive definite."""
 
 
-def solve_snapshot(snap: Snapshot) -> np.ndarray:
-    """y* = [x*; φ*; ψ*] of the snapshot's QP."""
-    n, m, p = snap.dims
-    Cq = np.empty((n, m + p))
-    Cq[:, :m] = snap.A.T
-    Cq[:, m:] = -snap.C.T
-    bq = np.concatenate([snap.b, -snap.d])
-    try:
-        if m + p == 0:  # quadprog cannot index an empty constraint matrix: pass none
-            x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho)
-        else:
-            x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho, Cq, bq, m)
-    except ValueError as exc:
-        raise QPError(f"QP has no solution: {exc}") from exc
-    y = np.empty(n + m + p)
-    y[:n] = x
-    y[n:n + m] = -lagr[:m]
-    y[n + m:] = lagr[m:]
-    return y
+class QPSolver:
+    """A per-step QP solver for snapshots of fixed dims, with its buffers allocated once.
+
+    ``solve(snap)`` returns y* = [x*; φ*; ψ*] in a buffer owned by the solver (copy to keep).
+    """
+
+    def __init__(self, dims: tuple[int, int, int], solver: str = "daqp"):
+        if solver not in QP_SOLVERS:
+            raise ValueError(f"qp_solver must be one of {', '.join(QP_SOLVERS)}, got {solver!r}")
+        n, m, p = dims
+        self.dims = (n, m, p)
+        self.solver = solver
+        self.y = np.zeros(n + m + p)
+        self._A = np.zeros((m + p, n))
+        self._bu = np.zeros(m + p)
+        self._bl = np.full(m + p, -1e30)  # daqp's "−∞"
+        self._sense = np.zeros(m + p, dtype=np.int32)
+        self._sense[:m] = 5  # equality rows
+        self._solve = self._daqp if solver == "daqp" else self._quadprog
+
+    def solve(self, snap: Snapshot) -> np.ndarray:
+        if snap.dims != self.dims:
+            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, solver dims {self.dims}")
+        return self._solve(snap)
+
+    def _daqp(self, snap: Snapshot) -> np.ndarray:
+        n, m, _ = self.dims
+        A, bu, bl = self._A, self._bu, self._bl
+        A[:m] = snap.A
+        A[m:] = snap.C
+        bu[:m] = snap.b
+        bu[m:] = snap.d
+        bl[:m] = snap.b
+        x, _, flag, info = daqp.solve(snap.H, snap.rho, A, bu, bl, self._sense, **DAQP_SETTINGS)
+        if flag != 1:
+            raise QPError(f"QP has no solution: daqp exit flag {flag} "
+                          f"({_DAQP_EXIT.get(flag, 'not solved')})")
+        y = self.y
+        y[:n] = x
+        y[n:] = info["lam"]
+        return y
+
+    def _quadprog(self, snap: Snapshot) -> np.ndarray:
+        n, m, p = self.dims
+        y = self.y
+        try:
+            if m + p == 0:  # quadprog cannot index an empty constraint matrix: pass none
+                x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho)
+            else:
+                Cq = np.empty((n, m + p))
+                Cq[:, :m] = snap.A.T
+                Cq[:, m:] = -snap.C.T
+                x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho, Cq, np.concatenate([snap.b, -snap.d]), m)
+        except ValueError as exc:
+            raise QPError(f"QP has no solution: {exc}") from exc
+        y[:n] = x
+        y[n:n + m] = -lagr[:m]
+        y[n + m:] = lagr[m:]
+        return y
+
+
+def solve_snapshot(snap: Snapshot, solver: str = "daqp") -> np.ndarray:
+    """y* = [x*; φ*; ψ*] of the snapshot's QP (a fresh array), by ``solver`` (one of QP_SOLVERS)."""
+    return QPSolver(snap.dims, solver).solve(snap).copy()

@@ -16,8 +16,9 @@ The Jacobian and the partial time derivative are the M(t), N(t), σ(t) of eq. (7
 where m_ = d − Cx, n_ = √(m_⊙m_ + ψ⊙ψ + τ), Π₁ = diag(m_ ⊘ n_), Π₂ = diag(ψ ⊘ n_).
 Since τ > 0, n_ > 0 and no division is singular.
 
-The hot-path kernel :func:`kkt_terms` is compiled with numba and writes into caller-owned
-buffers, so a step allocates nothing.
+The kernels are compiled with numba and write into caller-owned buffers, so a step allocates
+nothing: :func:`fb_terms` (ε, ∂ε/∂t and the diagonals of Π₁, Π₂; what the structured solve of
+``solvers.kkt_reduced`` needs) and :func:`kkt_terms` (the same plus the dense M, the reference).
 """
 
 from __future__ import annotations
@@ -29,31 +30,41 @@ from .tvqp import Snapshot
 
 
 @njit(cache=True, fastmath=False)
-def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt):
-    """Fill eps (=ε), M (=∂ε/∂y) and dedt (=∂ε/∂t = N y + σ) for the state y. Returns ‖ε‖₂."""
+def fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1, w2):
+    """Fill eps (=ε), dedt (=∂ε/∂t = N y + σ) and the FB diagonals w1 = 1 − Π₁, w2 = 1 − Π₂ (length p).
+
+    M is not formed: its complementarity rows are [−diag(w1) C, 0, diag(w2)] (eq. 7), which is all
+    :func:`kkt_terms` (dense M) and ``solvers.kkt_reduced`` (structured solve) need. Returns ‖ε‖₂.
+    """
     n = H.shape[0]
     m = A.shape[0]
     p = C.shape[0]
     x = y[:n]
     phi = y[n:n + m]
     psi = y[n + m:]
-    M[:, :] = 0.0
     # --- stationarity row block ---
+    # Zero coefficients are skipped (H = I, C = [I; −I], dH = dC = 0 for the arms): y is finite,
+    # so a skipped term is an exact ±0 and every sum is the same as the full one.
     for i in range(n):
         s = rho[i]
         ds = drho[i]
         for j in range(n):
-            s += H[i, j] * x[j]
-            ds += dH[i, j] * x[j]
-            M[i, j] = H[i, j]
+            h = H[i, j]
+            if h != 0.0:
+                s += h * x[j]
+            h = dH[i, j]
+            if h != 0.0:
+                ds += h * x[j]
         for k in range(m):
             s += A[k, i] * phi[k]
             ds += dA[k, i] * phi[k]
-            M[i, n + k] = A[k, i]
         for k in range(p):
-            s += C[k, i] * psi[k]
-            ds += dC[k, i] * psi[k]
-            M[i, n + m + k] = C[k, i]
+            c = C[k, i]
+            if c != 0.0:
+                s += c * psi[k]
+            c = dC[k, i]
+            if c != 0.0:
+                ds += c * psi[k]
         eps[i] = s
         dedt[i] = ds
     # --- equality row block ---
@@ -63,7 +74,6 @@ def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt
         for j in range(n):
             s += A[k, j] * x[j]
             ds += dA[k, j] * x[j]
-            M[n + k, j] = A[k, j]
         eps[n + k] = s
         dedt[n + k] = ds
     # --- complementarity row block (perturbed Fischer–Burmeister) ---
@@ -71,8 +81,12 @@ def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt
         cx = 0.0
         dcx = 0.0
         for j in range(n):
-            cx += C[k, j] * x[j]
-            dcx += dC[k, j] * x[j]
+            c = C[k, j]
+            if c != 0.0:
+                cx += c * x[j]
+            c = dC[k, j]
+            if c != 0.0:
+                dcx += c * x[j]
         u = d[k] - cx
         v = psi[k]
         nn = np.sqrt(u * u + v * v + tau)
@@ -80,9 +94,8 @@ def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt
         pi2 = v / nn
         r = n + m + k
         eps[r] = u + v - nn
-        for j in range(n):
-            M[r, j] = (pi1 - 1.0) * C[k, j]
-        M[r, r] = 1.0 - pi2
+        w1[k] = 1.0 - pi1
+        w2[k] = 1.0 - pi2
         dedt[r] = (pi1 - 1.0) * dcx + (1.0 - pi1) * dd[k]
     s = 0.0
     for i in range(n + m + p):
@@ -90,10 +103,39 @@ def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt
     return np.sqrt(s)
 
 
+@njit(cache=True, fastmath=False)
+def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt, w1, w2):
+    """Fill eps (=ε), M (=∂ε/∂y, dense) and dedt (=∂ε/∂t = N y + σ) for the state y. Returns ‖ε‖₂.
+
+    w1, w2 (length p) receive 1 − Π₁ and 1 − Π₂ (see :func:`fb_terms`).
+    """
+    n = H.shape[0]
+    m = A.shape[0]
+    p = C.shape[0]
+    norm = fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1, w2)
+    M[:, :] = 0.0
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = H[i, j]
+        for k in range(m):
+            M[i, n + k] = A[k, i]
+        for k in range(p):
+            M[i, n + m + k] = C[k, i]
+    for k in range(m):
+        for j in range(n):
+            M[n + k, j] = A[k, j]
+    for k in range(p):
+        r = n + m + k
+        for j in range(n):
+            M[r, j] = -w1[k] * C[k, j]  # (Π₁ − I) C; −(1 − π) == π − 1 exactly in IEEE arithmetic
+        M[r, r] = w2[k]
+    return norm
+
+
 class KKTBuffers:
     """Preallocated ε, M, ∂ε/∂t for a problem of dimensions (n, m, p)."""
 
-    __slots__ = ("eps", "M", "dedt", "dims")
+    __slots__ = ("eps", "M", "dedt", "w1", "w2", "dims")
 
     def __init__(self, n: int, m: int, p: int):
         size = n + m + p
@@ -101,6 +143,8 @@ class KKTBuffers:
         self.eps = np.zeros(size)
         self.M = np.zeros((size, size))
         self.dedt = np.zeros(size)
+        self.w1 = np.zeros(p)
+        self.w2 = np.zeros(p)
 
 
 def evaluate(snap: Snapshot, y: np.ndarray, tau: float = 1e-8, buffers: KKTBuffers | None = None):
@@ -108,7 +152,7 @@ def evaluate(snap: Snapshot, y: np.ndarray, tau: float = 1e-8, buffers: KKTBuffe
     if buffers is None:
         buffers = KKTBuffers(*snap.dims)
     norm = kkt_terms(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, snap.dH, snap.drho, snap.dA,
-                     snap.db, snap.dC, snap.dd, y, tau, buffers.eps, buffers.M, buffers.dedt)
+                     snap.db, snap.dC, snap.dd, y, tau, buffers.eps, buffers.M, buffers.dedt, buffers.w1, buffers.w2)
     return buffers.eps, buffers.M, buffers.dedt, norm
 
 

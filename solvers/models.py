@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .kkt import kkt_terms
 from .params import PRAGNN_K_MODES, ModelParams, resolve_zeta
 
 # Model families, named (the kernel receives the family code, never a list of kinds).
@@ -232,52 +231,53 @@ def _mt_eps(M, eps, g):
 
 
 @njit(cache=True)
-def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
-    """Write ẏ of model ``kind`` (of family code ``family``) into ``out``. ``g`` is scratch.
-
-    Returns a status code (OK, SINGULAR, NONFINITE).
-    """
+def gradient_rhs(kind, t, dt, y, y_prev, eps, dedt, delta, prm, g, out):
+    """ẏ of the gradient-type model ``kind`` into ``out``, given g = Mᵀε. Returns OK or NONFINITE."""
     size = y.shape[0]
     gamma = prm[P_GAMMA]
-    if family == 0:  # ---------------------------------------------- gradient family
-        _mt_eps(M, eps, g)
-        if kind == 0:  # GNN, eq. (6+)
-            for i in range(size):
-                out[i] = -gamma * g[i] + delta[i]
-        elif kind == 2:  # FO-GNN, Table 1 row 1
-            a = prm[P_FO_ALPHA]
-            c = gamma * prm[P_FO_GINV]
-            fe = prm[P_FO_EPS]
-            for i in range(size):
-                out[i] = -c * g[i] * abs(y[i] - y_prev[i] + fe) ** (1.0 - a) + delta[i]
-        elif kind == 3:  # PRAGNN, Table 1 row 2
-            k = gamma
-            if prm[P_PRAGNN_K] == 1.0:
-                tc = prm[P_TC]
-                if t < tc - 0.5 * dt:
-                    k = gamma * tc / max(tc - t, dt)
-            ng = _norm(g)
-            inv = 1.0 / ng if ng > 0.0 else 0.0
-            for i in range(size):
-                out[i] = -(k + prm[P_G2]) * g[i] - prm[P_G3] * g[i] * inv + delta[i]
-        else:  # NIFZNN, Table 1 row 4
-            ng2 = 0.0
-            for i in range(size):
-                ng2 += g[i] * g[i]
-            s = 0.0
-            e2 = 0.0
-            for i in range(size):
-                s += eps[i] * dedt[i]
-                e2 += eps[i] * eps[i]
-            s += gamma * e2 / 2.0
-            scale = s / ng2 if ng2 > 0.0 else 0.0
-            for i in range(size):
-                out[i] = -g[i] * scale + delta[i]
+    if kind == 0:  # GNN, eq. (6+)
         for i in range(size):
-            if not math.isfinite(out[i]):
-                return NONFINITE
-        return OK
-    # ---------------------------------------------------------------- zeroing family
+            out[i] = -gamma * g[i] + delta[i]
+    elif kind == 2:  # FO-GNN, Table 1 row 1
+        a = prm[P_FO_ALPHA]
+        c = gamma * prm[P_FO_GINV]
+        fe = prm[P_FO_EPS]
+        for i in range(size):
+            out[i] = -c * g[i] * abs(y[i] - y_prev[i] + fe) ** (1.0 - a) + delta[i]
+    elif kind == 3:  # PRAGNN, Table 1 row 2
+        k = gamma
+        if prm[P_PRAGNN_K] == 1.0:
+            tc = prm[P_TC]
+            if t < tc - 0.5 * dt:
+                k = gamma * tc / max(tc - t, dt)
+        ng = _norm(g)
+        inv = 1.0 / ng if ng > 0.0 else 0.0
+        for i in range(size):
+            out[i] = -(k + prm[P_G2]) * g[i] - prm[P_G3] * g[i] * inv + delta[i]
+    else:  # NIFZNN, Table 1 row 4
+        ng2 = 0.0
+        for i in range(size):
+            ng2 += g[i] * g[i]
+        s = 0.0
+        e2 = 0.0
+        for i in range(size):
+            s += eps[i] * dedt[i]
+            e2 += eps[i] * eps[i]
+        s += gamma * e2 / 2.0
+        scale = s / ng2 if ng2 > 0.0 else 0.0
+        for i in range(size):
+            out[i] = -g[i] * scale + delta[i]
+    for i in range(size):
+        if not math.isfinite(out[i]):
+            return NONFINITE
+    return OK
+
+
+@njit(cache=True)
+def zeroing_activation(kind, t, dt, eps, prm, g):
+    """g ← γ(t) Φ(ε) of the zeroing-type model ``kind`` (eq. 8 / eq. 12), with the optional clamp."""
+    size = eps.shape[0]
+    gamma = prm[P_GAMMA]
     # g ← γ(t) Φ(ε)
     ne = _norm(eps)
     unit = 1.0 / ne if ne > 0.0 else 0.0  # x/‖x‖ := 0 at x = 0
@@ -328,6 +328,21 @@ def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
             e = eps[i]
             if e * g[i] > 0.0 and dt * abs(g[i]) > abs(e):
                 g[i] = e / dt
+
+
+@njit(cache=True)
+def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
+    """Write ẏ of model ``kind`` (of family code ``family``) into ``out``. ``g`` is scratch.
+
+    The dense reference: Mᵀε and the solve of M ẏ = … use the dense M. Returns a status code
+    (OK, SINGULAR, NONFINITE).
+    """
+    size = y.shape[0]
+    if family == 0:  # ---------------------------------------------- gradient family
+        _mt_eps(M, eps, g)
+        return gradient_rhs(kind, t, dt, y, y_prev, eps, dedt, delta, prm, g, out)
+    # ---------------------------------------------------------------- zeroing family
+    zeroing_activation(kind, t, dt, eps, prm, g)
     rhs = np.empty(size)
     for i in range(size):
         rhs[i] = -dedt[i] - g[i] + delta[i]
@@ -341,28 +356,3 @@ def model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, out):
             return SINGULAR
         out[i] = v
     return OK
-
-
-@njit(cache=True)
-def euler_step(kind, family, t, dt, H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, y_prev, delta, prm,
-               eps, M, dedt, g, ydot, limit):
-    """One forward-Euler step y ← y + dt·ẏ of model ``kind``. Returns (status, ‖ε(y_k, t_k)‖).
-
-    Status LIMIT: some |y_i| exceeds ``limit`` after the step (the stepper's state_limit).
-    """
-    res = kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, prm[P_TAU], eps, M, dedt)
-    status = model_rhs(kind, family, t, dt, y, y_prev, eps, M, dedt, delta, prm, g, ydot)
-    if status != OK:
-        return status, res
-    size = y.shape[0]
-    big = 0.0
-    for i in range(size):
-        y_prev[i] = y[i]
-        v = y[i] + dt * ydot[i]
-        if not math.isfinite(v):
-            return NONFINITE, res
-        y[i] = v
-        big = max(big, abs(v))
-    if big > limit:
-        return LIMIT, res
-    return OK, res

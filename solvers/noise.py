@@ -39,6 +39,23 @@ class Noise:
         """δ(t_k) as a vector of length ``size`` (a buffer owned by the noise: copy to keep)."""
         raise NotImplementedError
 
+    def kernel_form(self) -> tuple[float, float, float] | None:
+        """(c, a, b) such that δ_i(t) = c + a·cos t + b·n̄_i(t), or None if the noise is not of that form.
+
+        A compiled step evaluates such a noise itself (``solvers.kernel``), with n̄ the rows of
+        :attr:`block` handed out by :meth:`next_row`; the values equal those of :meth:`sample`.
+        """
+        return None
+
+    @property
+    def block(self) -> np.ndarray | None:
+        """The (rows, size) block of uniform numbers n̄ ∈ [−1, 1] (None: the noise has no white part)."""
+        return None
+
+    def next_row(self) -> int:
+        """Index into :attr:`block` of the next step's n̄ (advances the noise like :meth:`sample`)."""
+        return 0
+
     def describe(self) -> str:
         return self.name
 
@@ -52,6 +69,9 @@ class NoNoise(Noise):
 
     def sample(self, t, k):
         return self._buf
+
+    def kernel_form(self):
+        return 0.0, 0.0, 0.0
 
 
 class ConstantNoise(Noise):
@@ -71,6 +91,9 @@ class ConstantNoise(Noise):
 
     def sample(self, t, k):
         return self._buf
+
+    def kernel_form(self):
+        return self.value, 0.0, 0.0
 
     def describe(self):
         return f"{self.value:g}"
@@ -92,6 +115,9 @@ class CosineNoise(Noise):
     def sample(self, t, k):
         self._buf[:] = self.amplitude * math.cos(t)
         return self._buf
+
+    def kernel_form(self):
+        return 0.0, self.amplitude, 0.0
 
     def describe(self):
         return f"{self.amplitude:g}·cos t"
@@ -120,19 +146,29 @@ class WhiteNoise(Noise):
             self._block = np.empty((_BLOCK, self.size))
         self._row = _BLOCK
 
-    def _next(self) -> np.ndarray:
+    @property
+    def block(self):
+        return self._block
+
+    def next_row(self) -> int:
         if self._row >= _BLOCK:  # the same values as rng.uniform(-1, 1): −1 + 2·U[0, 1)
             self._rng.random(out=self._block)
             self._block *= 2.0
             self._block -= 1.0
             self._row = 0
-        row = self._block[self._row]
+        row = self._row
         self._row += 1
         return row
+
+    def _next(self) -> np.ndarray:
+        return self._block[self.next_row()]
 
     def sample(self, t, k):
         np.multiply(self._next(), self.amplitude, out=self._buf)
         return self._buf
+
+    def kernel_form(self):
+        return 0.0, 0.0, self.amplitude
 
     def describe(self):
         return f"{self.amplitude:g}·n̄(t)"
@@ -155,6 +191,9 @@ class CosinePlusWhite(WhiteNoise):
         np.multiply(self._next(), self.amplitude, out=self._buf)
         self._buf += self.cos_amplitude * math.cos(t)
         return self._buf
+
+    def kernel_form(self):
+        return 0.0, self.cos_amplitude, self.amplitude
 
     def describe(self):
         return f"{self.cos_amplitude:g}·cos t + {self.amplitude:g}·n̄(t)"

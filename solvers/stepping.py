@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import kernel as _k
 from . import models as _m
-from .exact import QPError, solve_snapshot
-from .kkt import KKTBuffers, evaluate
+from .exact import QPError, QPSolver
+from .kkt import KKTBuffers, evaluate, fb_terms
 from .noise import Noise, as_noise
 from .params import ModelParams, UnknownParameterError
 from .tvqp import TVQP, Snapshot
@@ -50,16 +51,26 @@ class Stepper:
     noise : a :class:`~solvers.noise.Noise` (None: no noise). Its ``bound`` is Δ.
     seed : seed of the noise generator.
     state_limit : a |y_i| beyond this counts as divergence (a safeguard, not in the paper).
+    kkt : the linear algebra of the network models: "structured" (default; M is never formed, the
+        complementarity rows are eliminated, ``solvers.kkt_reduced``) or "dense" (the reference:
+        the dense M of eq. 7 and ``np.linalg.solve``). Same model, same ε; ẏ agrees to rounding.
+    qp_solver : the QP solver of the ``qp`` model, one of ``solvers.exact.QP_SOLVERS``: "daqp"
+        (default) or "quadprog" (the cross-check). Ignored by the network models.
+
+    The network step is one compiled call (``solvers.kernel.euler_step``) on a workspace owned by
+    the stepper: no allocation per step on the structured path.
     """
 
     def __init__(self, model: str, dims: tuple[int, int, int], dt: float = 1e-3,
                  params: ModelParams | None = None, noise: Noise | None = None, seed: int = 0,
-                 state_limit: float = 1e10):
+                 state_limit: float = 1e10, kkt: str = "structured", qp_solver: str = "daqp"):
         self.spec = _m.get_spec(model)
         self.model = model
         n, m, p = (int(v) for v in dims)
         if n <= 0 or m < 0 or p < 0:
             raise ValueError(f"dims must be (n ≥ 1, m ≥ 0, p ≥ 0), got {dims}")
+        if kkt not in _k.KKT_MODES:
+            raise ValueError(f"kkt must be one of {', '.join(_k.KKT_MODES)}, got {kkt!r}")
         self.dims = (n, m, p)
         self.size = n + m + p
         self.dt = float(dt)
@@ -67,14 +78,25 @@ class Stepper:
         self.noise = noise if noise is not None else as_noise(None)
         self.seed = seed
         self.state_limit = float(state_limit)
+        self.kkt = kkt
         if not self.dt > 0 or not math.isfinite(self.dt):
             raise ValueError(f"dt must be > 0, got {dt}")
-        self.prm = _m.resolve(self.spec, self.params, self.noise.bound, self.dt) if self.spec.is_network else None
+        self._qp = QPSolver(self.dims, qp_solver) if not self.spec.is_network else None
+        self.qp_solver = qp_solver
+        *offs, total = _k.layout(n, m, p)
+        o_prm, o_y, o_yp = offs[:3]
+        ws = np.zeros(total)
+        ws[_k.W_DT], ws[_k.W_LIMIT] = self.dt, self.state_limit
+        ws[_k.W_N], ws[_k.W_M], ws[_k.W_P] = n, m, p
+        self._ws = ws
+        self.prm = ws[o_prm:o_y]
+        if self.spec.is_network:
+            self.prm[:] = _m.resolve(self.spec, self.params, self.noise.bound, self.dt)
+        self.y = ws[o_y:o_yp]
+        self.y_prev = ws[o_yp:o_yp + self.size]
         self.buf = KKTBuffers(n, m, p)
-        self._g = np.zeros(self.size)
-        self._ydot = np.zeros(self.size)
-        self.y = np.zeros(self.size)
-        self.y_prev = np.zeros(self.size)
+        self._call = (self.spec.kind, self.spec.family_code, _k.KKT_MODES[kkt])
+        self._kernel = _k.euler_step
         self.k = 0
         self.reset()
 
@@ -96,7 +118,14 @@ class Stepper:
             self.y[:] = y0
         self.y_prev[:] = self.y
         self.k = 0
-        self.noise.reset(self.size, self.seed)
+        nz = self.noise
+        nz.reset(self.size, self.seed)
+        form = nz.kernel_form()
+        self._sampled = form is None  # a noise not of the form c + a cos t + b n̄: sampled in Python
+        self._next_row = nz.next_row if form is not None and form[2] != 0.0 else None
+        self._noise_block = nz.block if self._next_row is not None else np.zeros((1, self.size))
+        self._ws[_k.W_NOISE_C], self._ws[_k.W_NOISE_COS], self._ws[_k.W_NOISE_WHITE] = (
+            form if form is not None else (0.0, 0.0, 1.0))
 
     @property
     def t(self) -> float:
@@ -109,21 +138,23 @@ class Stepper:
 
     def step(self, snap: Snapshot, t: float | None = None) -> float:
         """Advance y by one Euler step on ``snap`` (the problem at t_k). Returns ‖ε(y_k, t_k)‖₂."""
-        t = self.k * self.dt if t is None else t
-        if snap.H.shape[0] != self.dims[0] or snap.A.shape[0] != self.dims[1] or snap.C.shape[0] != self.dims[2]:
-            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, stepper dims {self.dims}")
-        if not self.spec.is_network:
+        k = self.k
+        if t is None:
+            t = k * self.dt
+        if self._qp is not None:
             res = self._exact_step(snap, t)
         else:
-            delta = self.noise.sample(t, self.k)
-            b = self.buf
-            status, res = _m.euler_step(
-                self.spec.kind, self.spec.family_code, t, self.dt, snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d,
-                snap.dH, snap.drho, snap.dA, snap.db, snap.dC, snap.dd, self.y, self.y_prev, delta,
-                self.prm, b.eps, b.M, b.dedt, self._g, self._ydot, self.state_limit)
-            if status != _m.OK:
-                self._fail(status, t)
-        self.k += 1
+            nxt = self._next_row
+            row = nxt() if nxt is not None else 0
+            if self._sampled:
+                self._noise_block[0] = self.noise.sample(t, k)
+            kind, fam, kkt = self._call
+            s = snap
+            status, res = self._kernel(kind, fam, kkt, t, s.H, s.rho, s.A, s.b, s.C, s.d, s.dH, s.drho, s.dA,
+                                       s.db, s.dC, s.dd, self._ws, self._noise_block, row)
+            if status != 0:
+                self._fail(status, t, snap)
+        self.k = k + 1
         return res
 
     def residual(self, snap: Snapshot) -> float:
@@ -132,23 +163,30 @@ class Stepper:
         For the exact model ``qp`` the state at t is by definition the QP solution of ``snap``.
         """
         y = self.y
-        if not self.spec.is_network:
+        if self._qp is not None:
             try:
-                y = solve_snapshot(snap)
+                y = self._qp.solve(snap)
             except QPError:
                 pass
         return evaluate(snap, y, self.params.tau, self.buf)[3]
 
     def _exact_step(self, snap: Snapshot, t: float) -> float:
+        if snap.dims != self.dims:
+            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, stepper dims {self.dims}")
         try:
-            y = solve_snapshot(snap)
+            y = self._qp.solve(snap)
         except QPError as exc:
             raise SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k) from exc
         self.y[:] = y
         self.y_prev[:] = y
-        return evaluate(snap, self.y, self.params.tau, self.buf)[3]
+        b = self.buf
+        return fb_terms(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, snap.dH, snap.drho, snap.dA, snap.db,
+                        snap.dC, snap.dd, self.y, self.params.tau, b.eps, b.dedt, b.w1, b.w2)
 
-    def _fail(self, status: int, t: float):
+    def _fail(self, status: int, t: float, snap: Snapshot):
+        if status == _k.SHAPE:
+            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, stepper dims {self.dims} "
+                             "(every snapshot array must match (n, m, p))")
         if status == _m.LIMIT:
             raise DivergenceError(
                 f"{self.model} diverged at t = {t:.6g} s (step {self.k}): |y| exceeded "
