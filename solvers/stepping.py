@@ -123,7 +123,8 @@ class Stepper:
         form = nz.kernel_form()
         self._sampled = form is None  # a noise not of the form c + a cos t + b n̄: sampled in Python
         self._next_row = nz.next_row if form is not None and form[2] != 0.0 else None
-        self._noise_block = nz.block if self._next_row is not None else np.zeros((1, self.size))
+        block = nz.block if self._next_row is not None else None
+        self._noise_block: np.ndarray = block if block is not None else np.zeros((1, self.size))
         self._ws[_k.W_NOISE_C], self._ws[_k.W_NOISE_COS], self._ws[_k.W_NOISE_WHITE] = (
             form if form is not None else (0.0, 0.0, 1.0))
 
@@ -171,8 +172,7 @@ class Stepper:
         return evaluate(snap, y, self.params.tau, self.buf)[3]
 
     def _exact_step(self, snap: Snapshot, t: float) -> float:
-        if snap.dims != self.dims:
-            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, stepper dims {self.dims}")
+        assert self._qp is not None
         try:
             y = self._qp.solve(snap)
         except QPError as exc:
