@@ -39,7 +39,8 @@ class QPError(ValueError):
 class QPSolver:
     """A per-step QP solver for snapshots of fixed dims, with its buffers allocated once.
 
-    ``solve(snap)`` returns y* = [x*; φ*; ψ*] in a buffer owned by the solver (copy to keep).
+    ``solve(snap)`` returns y* = [x*; φ*; ψ*] in a buffer owned by the solver (copy to keep);
+    ``solve_parts(snap)`` returns (x*, [φ*; ψ*]) as the solver gave them (no packing).
     """
 
     def __init__(self, dims: tuple[int, int, int], solver: str = "daqp"):
@@ -57,12 +58,19 @@ class QPSolver:
         self._solve = self._daqp if solver == "daqp" else self._quadprog
 
     def solve(self, snap: Snapshot) -> np.ndarray:
+        x, lam = self.solve_parts(snap)
+        n = self.dims[0]
+        self.y[:n] = x
+        self.y[n:] = lam
+        return self.y
+
+    def solve_parts(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         if snap.dims != self.dims:
             raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, solver dims {self.dims}")
         return self._solve(snap)
 
-    def _daqp(self, snap: Snapshot) -> np.ndarray:
-        n, m, _ = self.dims
+    def _daqp(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
+        m = self.dims[1]
         A, bu, bl = self._A, self._bu, self._bl
         A[:m] = snap.A
         A[m:] = snap.C
@@ -73,14 +81,10 @@ class QPSolver:
         if flag != 1:
             raise QPError(f"QP has no solution: daqp exit flag {flag} "
                           f"({_DAQP_EXIT.get(flag, 'not solved')})")
-        y = self.y
-        y[:n] = x
-        y[n:] = info["lam"]
-        return y
+        return x, info["lam"]
 
-    def _quadprog(self, snap: Snapshot) -> np.ndarray:
+    def _quadprog(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         n, m, p = self.dims
-        y = self.y
         try:
             if m + p == 0:  # quadprog cannot index an empty constraint matrix: pass none
                 x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho)
@@ -91,10 +95,8 @@ class QPSolver:
                 x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho, Cq, np.concatenate([snap.b, -snap.d]), m)
         except ValueError as exc:
             raise QPError(f"QP has no solution: {exc}") from exc
-        y[:n] = x
-        y[n:n + m] = -lagr[:m]
-        y[n + m:] = lagr[m:]
-        return y
+        lagr[:m] *= -1.0  # φ = −λ_eq
+        return x, lagr
 
 
 def solve_snapshot(snap: Snapshot, solver: str = "daqp") -> np.ndarray:

@@ -28,7 +28,7 @@ import math
 from numba import njit
 
 from . import models as _m
-from .kkt import fb_terms, kkt_terms
+from .kkt import fb_residual, fb_terms, kkt_terms
 from .kkt_reduced import SOLVE_OK, mt_eps, reduced_solve
 
 KKT_DENSE, KKT_STRUCTURED = 0, 1
@@ -142,3 +142,26 @@ def euler_step(kind, family, kkt, t, H, rho, A, b, C, d, dH, drho, dA, db, dC, d
     if big > limit:
         return _m.LIMIT, res
     return _m.OK, res
+
+
+@njit(cache=True)
+def qp_finish(H, rho, A, b, C, d, x, lam, ws):
+    """The ``qp`` model's step after the QP solve: y_k = y_{k−1} = [x*; φ*; ψ*]. Returns ‖ε(y*, t)‖₂."""
+    n = int(ws[W_N])
+    m = int(ws[W_M])
+    p = int(ws[W_P])
+    if not (H.shape[0] == n and H.shape[1] == n and rho.shape[0] == n and A.shape[0] == m and A.shape[1] == n
+            and b.shape[0] == m and C.shape[0] == p and C.shape[1] == n and d.shape[0] == p
+            and x.shape[0] == n and lam.shape[0] == m + p):
+        return math.nan
+    size = n + m + p
+    o_prm, o_y, o_yp, o_eps, o_dedt, o_g, o_ydot, o_delta, o_w1, o_w2, o_K, _ = layout(n, m, p)
+    y = ws[o_y:o_yp]
+    y_prev = ws[o_yp:o_eps]
+    for i in range(n):
+        y[i] = x[i]
+    for i in range(m + p):
+        y[n + i] = lam[i]
+    for i in range(size):
+        y_prev[i] = y[i]
+    return fb_residual(H, rho, A, b, C, d, y, ws[o_prm + _m.P_TAU], ws[o_eps:o_dedt], ws[o_w1:o_w2], ws[o_w2:o_K])

@@ -18,7 +18,8 @@ Since τ > 0, n_ > 0 and no division is singular.
 
 The kernels are compiled with numba and write into caller-owned buffers, so a step allocates
 nothing: :func:`fb_terms` (ε, ∂ε/∂t and the diagonals of Π₁, Π₂; what the structured solve of
-``solvers.kkt_reduced`` needs) and :func:`kkt_terms` (the same plus the dense M, the reference).
+``solvers.kkt_reduced`` needs; :func:`fb_residual` is its ε part) and :func:`kkt_terms` (the same
+plus the dense M, the reference).
 """
 
 from __future__ import annotations
@@ -30,11 +31,13 @@ from .tvqp import Snapshot
 
 
 @njit(cache=True, fastmath=False)
-def fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1, w2):
-    """Fill eps (=ε), dedt (=∂ε/∂t = N y + σ) and the FB diagonals w1 = 1 − Π₁, w2 = 1 − Π₂ (length p).
+def fb_residual(H, rho, A, b, C, d, y, tau, eps, w1, w2):
+    """Fill eps (=ε) and the FB diagonals w1 = 1 − Π₁, w2 = 1 − Π₂ (length p). Returns ‖ε‖₂.
 
     M is not formed: its complementarity rows are [−diag(w1) C, 0, diag(w2)] (eq. 7), which is all
-    :func:`kkt_terms` (dense M) and ``solvers.kkt_reduced`` (structured solve) need. Returns ‖ε‖₂.
+    :func:`kkt_terms` (dense M) and ``solvers.kkt_reduced`` (structured solve) need.
+    Zero coefficients are skipped (H = I, C = [I; −I] for the arms): y is finite, so a skipped term
+    is an exact ±0 and every sum equals the full one.
     """
     n = H.shape[0]
     m = A.shape[0]
@@ -42,65 +45,84 @@ def fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1
     x = y[:n]
     phi = y[n:n + m]
     psi = y[n + m:]
-    # --- stationarity row block ---
-    # Zero coefficients are skipped (H = I, C = [I; −I], dH = dC = 0 for the arms): y is finite,
-    # so a skipped term is an exact ±0 and every sum is the same as the full one.
-    for i in range(n):
+    for i in range(n):  # --- stationarity row block ---
         s = rho[i]
-        ds = drho[i]
         for j in range(n):
             h = H[i, j]
             if h != 0.0:
                 s += h * x[j]
-            h = dH[i, j]
-            if h != 0.0:
-                ds += h * x[j]
         for k in range(m):
             s += A[k, i] * phi[k]
-            ds += dA[k, i] * phi[k]
         for k in range(p):
             c = C[k, i]
             if c != 0.0:
                 s += c * psi[k]
-            c = dC[k, i]
-            if c != 0.0:
-                ds += c * psi[k]
         eps[i] = s
-        dedt[i] = ds
-    # --- equality row block ---
-    for k in range(m):
+    for k in range(m):  # --- equality row block ---
         s = -b[k]
-        ds = -db[k]
         for j in range(n):
             s += A[k, j] * x[j]
-            ds += dA[k, j] * x[j]
         eps[n + k] = s
-        dedt[n + k] = ds
-    # --- complementarity row block (perturbed Fischer–Burmeister) ---
-    for k in range(p):
+    for k in range(p):  # --- complementarity row block (perturbed Fischer–Burmeister) ---
         cx = 0.0
-        dcx = 0.0
         for j in range(n):
             c = C[k, j]
             if c != 0.0:
                 cx += c * x[j]
-            c = dC[k, j]
-            if c != 0.0:
-                dcx += c * x[j]
         u = d[k] - cx
         v = psi[k]
         nn = np.sqrt(u * u + v * v + tau)
-        pi1 = u / nn
-        pi2 = v / nn
-        r = n + m + k
-        eps[r] = u + v - nn
-        w1[k] = 1.0 - pi1
-        w2[k] = 1.0 - pi2
-        dedt[r] = (pi1 - 1.0) * dcx + (1.0 - pi1) * dd[k]
+        eps[n + m + k] = u + v - nn
+        w1[k] = 1.0 - u / nn
+        w2[k] = 1.0 - v / nn
     s = 0.0
     for i in range(n + m + p):
         s += eps[i] * eps[i]
     return np.sqrt(s)
+
+
+@njit(cache=True, fastmath=False)
+def fb_dedt(dH, drho, dA, db, dC, dd, y, w1, dedt):
+    """Fill dedt (=∂ε/∂t = N y + σ of eq. 7), given w1 = 1 − Π₁ from :func:`fb_residual`."""
+    n = dH.shape[0]
+    m = dA.shape[0]
+    p = dC.shape[0]
+    x = y[:n]
+    phi = y[n:n + m]
+    psi = y[n + m:]
+    for i in range(n):
+        ds = drho[i]
+        for j in range(n):
+            h = dH[i, j]
+            if h != 0.0:
+                ds += h * x[j]
+        for k in range(m):
+            ds += dA[k, i] * phi[k]
+        for k in range(p):
+            c = dC[k, i]
+            if c != 0.0:
+                ds += c * psi[k]
+        dedt[i] = ds
+    for k in range(m):
+        ds = -db[k]
+        for j in range(n):
+            ds += dA[k, j] * x[j]
+        dedt[n + k] = ds
+    for k in range(p):  # (Π₁ − I) Ċ x + (I − Π₁) ḋ; −(1 − π) == π − 1 exactly in IEEE arithmetic
+        dcx = 0.0
+        for j in range(n):
+            c = dC[k, j]
+            if c != 0.0:
+                dcx += c * x[j]
+        dedt[n + m + k] = -w1[k] * dcx + w1[k] * dd[k]
+
+
+@njit(cache=True, fastmath=False)
+def fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1, w2):
+    """:func:`fb_residual` and :func:`fb_dedt`: ε, ∂ε/∂t, 1 − Π₁, 1 − Π₂. Returns ‖ε‖₂."""
+    norm = fb_residual(H, rho, A, b, C, d, y, tau, eps, w1, w2)
+    fb_dedt(dH, drho, dA, db, dC, dd, y, w1, dedt)
+    return norm
 
 
 @njit(cache=True, fastmath=False)

@@ -17,7 +17,7 @@ import numpy as np
 from . import kernel as _k
 from . import models as _m
 from .exact import QPError, QPSolver
-from .kkt import KKTBuffers, evaluate, fb_terms
+from .kkt import KKTBuffers, evaluate
 from .noise import Noise, as_noise
 from .params import ModelParams, UnknownParameterError
 from .tvqp import TVQP, Snapshot
@@ -92,6 +92,10 @@ class Stepper:
         self.prm = ws[o_prm:o_y]
         if self.spec.is_network:
             self.prm[:] = _m.resolve(self.spec, self.params, self.noise.bound, self.dt)
+        elif not self.params.tau > 0:
+            raise ValueError(f"tau must be > 0, got {self.params.tau}")
+        else:
+            self.prm[_m.P_TAU] = self.params.tau  # the qp model's residual ‖ε(y*)‖ uses τ
         self.y = ws[o_y:o_yp]
         self.y_prev = ws[o_yp:o_yp + self.size]
         self.buf = KKTBuffers(n, m, p)
@@ -174,14 +178,11 @@ class Stepper:
     def _exact_step(self, snap: Snapshot, t: float) -> float:
         assert self._qp is not None
         try:
-            y = self._qp.solve(snap)
+            x, lam = self._qp.solve_parts(snap)
         except QPError as exc:
             raise SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k) from exc
-        self.y[:] = y
-        self.y_prev[:] = y
-        b = self.buf
-        return fb_terms(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, snap.dH, snap.drho, snap.dA, snap.db,
-                        snap.dC, snap.dd, self.y, self.params.tau, b.eps, b.dedt, b.w1, b.w2)
+        s = snap
+        return _k.qp_finish(s.H, s.rho, s.A, s.b, s.C, s.d, x, lam, self._ws)
 
     def _fail(self, status: int, t: float, snap: Snapshot):
         if status == _k.SHAPE:

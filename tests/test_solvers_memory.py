@@ -65,6 +65,7 @@ def _run_kernel(model, kkt, steps):
     st = Stepper(model, snap.dims, 1e-3, noise=make_noise("cos+white", 1.0), kkt=kkt)
     s = snap
     kind, fam, code = st._call
+    st.noise.next_row()  # fill the white-noise block (the loop below reads its rows directly)
     args = (kind, fam, code, s.H, s.rho, s.A, s.b, s.C, s.d, s.dH, s.drho, s.dA, s.db, s.dC, s.dd, st._ws,
             st._noise_block, K.layout(*snap.dims)[1], st.size)
     assert _kernel_loop(10, *args) == 0  # compile outside the counted block
