@@ -23,6 +23,7 @@ from __future__ import annotations
 import daqp
 import numpy as np
 import quadprog
+from numba import njit
 
 from .tvqp import Snapshot
 
@@ -30,6 +31,26 @@ QP_SOLVERS = ("daqp", "quadprog")
 DAQP_SETTINGS = {"primal_tol": 1e-10, "eps_prox": 0.0}
 _DAQP_EXIT = {-1: "infeasible constraints", -2: "cycling", -3: "unbounded", -4: "iteration limit",
               -5: "H is not positive definite", -6: "overdetermined initial active set"}
+
+
+@njit(cache=True)
+def _pack_daqp(H, rho, A, b, C, d, Ad, bu, bl):
+    """Ad = [A; C], bu = [b; d], bl[:m] = b (bl[m:] stays −∞). False if a shape does not fit."""
+    m, n = A.shape
+    p = C.shape[0]
+    if not (H.shape[0] == n and H.shape[1] == n and rho.shape[0] == n and b.shape[0] == m and C.shape[1] == n
+            and d.shape[0] == p and Ad.shape[0] == m + p and Ad.shape[1] == n):
+        return False
+    for k in range(m):
+        for j in range(n):
+            Ad[k, j] = A[k, j]
+        bu[k] = b[k]
+        bl[k] = b[k]
+    for k in range(p):
+        for j in range(n):
+            Ad[m + k, j] = C[k, j]
+        bu[m + k] = d[k]
+    return True
 
 
 class QPError(ValueError):
@@ -65,18 +86,15 @@ class QPSolver:
         return self.y
 
     def solve_parts(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
-        if snap.dims != self.dims:
-            raise ValueError(f"mismatched shapes: snapshot dims {snap.dims}, solver dims {self.dims}")
         return self._solve(snap)
 
+    def _mismatch(self, snap: Snapshot) -> ValueError:
+        return ValueError(f"mismatched shapes: snapshot dims {snap.dims}, solver dims {self.dims}")
+
     def _daqp(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
-        m = self.dims[1]
         A, bu, bl = self._A, self._bu, self._bl
-        A[:m] = snap.A
-        A[m:] = snap.C
-        bu[:m] = snap.b
-        bu[m:] = snap.d
-        bl[:m] = snap.b
+        if not _pack_daqp(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, A, bu, bl):
+            raise self._mismatch(snap)
         x, _, flag, info = daqp.solve(snap.H, snap.rho, A, bu, bl, self._sense, **DAQP_SETTINGS)
         if flag != 1:
             raise QPError(f"QP has no solution: daqp exit flag {flag} "
@@ -85,6 +103,8 @@ class QPSolver:
 
     def _quadprog(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         n, m, p = self.dims
+        if snap.dims != self.dims:
+            raise self._mismatch(snap)
         try:
             if m + p == 0:  # quadprog cannot index an empty constraint matrix: pass none
                 x, _, _, _, lagr, _ = quadprog.solve_qp(snap.H, -snap.rho)
