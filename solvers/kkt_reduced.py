@@ -63,7 +63,7 @@ def mt_eps(H, A, C, w1, w2, eps, g):
     n = H.shape[0]
     m = A.shape[0]
     p = C.shape[0]
-    for j in range(n):  # zero coefficients skipped: exact, as in kkt.fb_terms
+    for j in range(n):  # zero coefficients skipped: exact, as in kkt.fb_residual
         s = 0.0
         for i in range(n):
             h = H[i, j]

@@ -240,3 +240,17 @@ def test_compiled_noise_equals_noise_sample(kind):
         t = k * 1e-3
         st.step(snap, t)
         assert np.array_equal(st._ws[o_delta:o_delta + 7], ref.sample(t, k)), k
+
+
+@pytest.mark.parametrize("H", [np.diag([1.0, 2.0, 0.5]), np.diag([1.0, -0.5, 2.0])], ids=["definite", "indefinite"])
+def test_m0_all_rows_eliminated_cholesky_and_its_fallback(H):
+    """m = 0 and every row inactive: K = G_I; Cholesky when definite, LU after Cholesky breaks down."""
+    rng = np.random.default_rng(8)
+    n, p = 3, 6
+    C = np.vstack([np.eye(n), -np.eye(n)])
+    z = np.zeros
+    snap = Snapshot(H, rng.normal(size=n), z((0, n)), z(0), C, np.full(p, 0.8), rng.normal(size=(n, n)),
+                    rng.normal(size=n), z((0, n)), z(0), z((p, n)), rng.normal(size=p))
+    y = np.concatenate([rng.uniform(-0.1, 0.1, n), np.zeros(p)])  # u ≈ 0.8 ≫ ψ = 0: w₂ ≈ 1 ≥ w₁ ≈ 0
+    for model in ZEROING_MODELS:
+        assert_same(model, snap, y, 0.37, rng.normal(size=n + p))
