@@ -23,8 +23,11 @@ Zeroing type (implicit; eq. 8 and eq. 12):  M ẏ = −N y − σ − γ(t) Φ(�
 x/‖x‖ is taken as 0 at x = 0 (the sign convention); NIFZNN's step is 0 when Mᵀε = 0.
 Every hazard safeguard is listed in one place: the docstring of ``solvers.params``.
 
-Beyond the paper, ``qp`` is the exact per-step QP solution by quadprog (ground truth / the
-baseline a robotics user would pick); see ``solvers.exact``.
+Beyond the paper, ``qp`` is the exact per-step QP solution by daqp, quadprog as the cross-check
+(ground truth / the baseline a robotics user would pick); see ``solvers.exact``.
+
+The ZNN-type solve of M ẏ = … is done here with the dense M (:func:`model_rhs`, the reference) or
+without forming M (``solvers.kernel.structured_rhs``, the default); both share the activations.
 """
 
 from __future__ import annotations
