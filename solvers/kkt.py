@@ -19,8 +19,10 @@ The Jacobian and the partial time derivative are the M(t), N(t), σ(t) of eq. (7
 where m_ = d − Cx, n_ = √(m_⊙m_ + ψ⊙ψ + τ), Π₁ = diag(m_ ⊘ n_), Π₂ = diag(ψ ⊘ n_).
 Since τ > 0, n_ > 0 and no division is singular.
 
-The hot-path kernel :func:`kkt_terms` is compiled with numba and writes into caller-owned
-buffers, so evaluating ε, M and ∂ε/∂t allocates nothing.
+The kernels are compiled with numba and write into caller-owned buffers, so a step allocates
+nothing: :func:`fb_terms` (ε, ∂ε/∂t and the diagonals of Π₁, Π₂; what the structured solve of
+``solvers.kkt_reduced`` needs; :func:`fb_residual` is its ε part) and :func:`kkt_terms` (the same
+plus the dense M, the reference).
 """
 
 from __future__ import annotations
@@ -32,71 +34,133 @@ from .tvqp import Snapshot
 
 
 @njit(cache=True, fastmath=False)
-def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt):
-    """Fill eps (=ε), M (=∂ε/∂y) and dedt (=∂ε/∂t = N y + σ) for the state y. Returns ‖ε‖₂."""
+def fb_residual(H, rho, A, b, C, d, y, tau, eps, w1, w2):
+    """Fill eps (=ε) and the FB diagonals w1 = 1 − Π₁, w2 = 1 − Π₂ (length p). Returns ‖ε‖₂.
+
+    M is not formed: its complementarity rows are [−diag(w1) C, 0, diag(w2)] (eq. 7), which is all
+    :func:`kkt_terms` (dense M) and ``solvers.kkt_reduced`` (structured solve) need.
+    Zero coefficients are skipped (H = I, C = [I; −I] for the arms): y is finite, so a skipped term
+    is an exact ±0 and every sum equals the full one.
+    """
     n = H.shape[0]
     m = A.shape[0]
     p = C.shape[0]
     x = y[:n]
     phi = y[n:n + m]
     psi = y[n + m:]
-    M[:, :] = 0.0
-    # --- stationarity row block ---
-    for i in range(n):
+    for i in range(n):  # --- stationarity row block ---
         s = rho[i]
-        ds = drho[i]
         for j in range(n):
-            s += H[i, j] * x[j]
-            ds += dH[i, j] * x[j]
-            M[i, j] = H[i, j]
+            h = H[i, j]
+            if h != 0.0:
+                s += h * x[j]
         for k in range(m):
             s += A[k, i] * phi[k]
-            ds += dA[k, i] * phi[k]
-            M[i, n + k] = A[k, i]
         for k in range(p):
-            s += C[k, i] * psi[k]
-            ds += dC[k, i] * psi[k]
-            M[i, n + m + k] = C[k, i]
+            c = C[k, i]
+            if c != 0.0:
+                s += c * psi[k]
         eps[i] = s
-        dedt[i] = ds
-    # --- equality row block ---
-    for k in range(m):
+    for k in range(m):  # --- equality row block ---
         s = -b[k]
-        ds = -db[k]
         for j in range(n):
             s += A[k, j] * x[j]
-            ds += dA[k, j] * x[j]
-            M[n + k, j] = A[k, j]
         eps[n + k] = s
-        dedt[n + k] = ds
-    # --- complementarity row block (perturbed Fischer–Burmeister) ---
-    for k in range(p):
+    for k in range(p):  # --- complementarity row block (perturbed Fischer–Burmeister) ---
         cx = 0.0
-        dcx = 0.0
         for j in range(n):
-            cx += C[k, j] * x[j]
-            dcx += dC[k, j] * x[j]
+            c = C[k, j]
+            if c != 0.0:
+                cx += c * x[j]
         u = d[k] - cx
         v = psi[k]
         nn = np.sqrt(u * u + v * v + tau)
-        pi1 = u / nn
-        pi2 = v / nn
-        r = n + m + k
-        eps[r] = u + v - nn
-        for j in range(n):
-            M[r, j] = (pi1 - 1.0) * C[k, j]
-        M[r, r] = 1.0 - pi2
-        dedt[r] = (pi1 - 1.0) * dcx + (1.0 - pi1) * dd[k]
+        eps[n + m + k] = u + v - nn
+        w1[k] = 1.0 - u / nn
+        w2[k] = 1.0 - v / nn
     s = 0.0
     for i in range(n + m + p):
         s += eps[i] * eps[i]
     return np.sqrt(s)
 
 
+@njit(cache=True, fastmath=False)
+def fb_dedt(dH, drho, dA, db, dC, dd, y, w1, dedt):
+    """Fill dedt (=∂ε/∂t = N y + σ of eq. 7), given w1 = 1 − Π₁ from :func:`fb_residual`."""
+    n = dH.shape[0]
+    m = dA.shape[0]
+    p = dC.shape[0]
+    x = y[:n]
+    phi = y[n:n + m]
+    psi = y[n + m:]
+    for i in range(n):
+        ds = drho[i]
+        for j in range(n):
+            h = dH[i, j]
+            if h != 0.0:
+                ds += h * x[j]
+        for k in range(m):
+            ds += dA[k, i] * phi[k]
+        for k in range(p):
+            c = dC[k, i]
+            if c != 0.0:
+                ds += c * psi[k]
+        dedt[i] = ds
+    for k in range(m):
+        ds = -db[k]
+        for j in range(n):
+            ds += dA[k, j] * x[j]
+        dedt[n + k] = ds
+    for k in range(p):  # (Π₁ − I) Ċ x + (I − Π₁) ḋ; −(1 − π) == π − 1 exactly in IEEE arithmetic
+        dcx = 0.0
+        for j in range(n):
+            c = dC[k, j]
+            if c != 0.0:
+                dcx += c * x[j]
+        dedt[n + m + k] = -w1[k] * dcx + w1[k] * dd[k]
+
+
+@njit(cache=True, fastmath=False)
+def fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1, w2):
+    """:func:`fb_residual` and :func:`fb_dedt`: ε, ∂ε/∂t, 1 − Π₁, 1 − Π₂. Returns ‖ε‖₂."""
+    norm = fb_residual(H, rho, A, b, C, d, y, tau, eps, w1, w2)
+    fb_dedt(dH, drho, dA, db, dC, dd, y, w1, dedt)
+    return norm
+
+
+@njit(cache=True, fastmath=False)
+def kkt_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, M, dedt, w1, w2):
+    """Fill eps (=ε), M (=∂ε/∂y, dense) and dedt (=∂ε/∂t = N y + σ) for the state y. Returns ‖ε‖₂.
+
+    w1, w2 (length p) receive 1 − Π₁ and 1 − Π₂ (see :func:`fb_terms`).
+    """
+    n = H.shape[0]
+    m = A.shape[0]
+    p = C.shape[0]
+    norm = fb_terms(H, rho, A, b, C, d, dH, drho, dA, db, dC, dd, y, tau, eps, dedt, w1, w2)
+    M[:, :] = 0.0
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = H[i, j]
+        for k in range(m):
+            M[i, n + k] = A[k, i]
+        for k in range(p):
+            M[i, n + m + k] = C[k, i]
+    for k in range(m):
+        for j in range(n):
+            M[n + k, j] = A[k, j]
+    for k in range(p):
+        r = n + m + k
+        for j in range(n):
+            M[r, j] = -w1[k] * C[k, j]  # (Π₁ − I) C; −(1 − π) == π − 1 exactly in IEEE arithmetic
+        M[r, r] = w2[k]
+    return norm
+
+
 class KKTBuffers:
     """Preallocated ε, M, ∂ε/∂t for a problem of dimensions (n, m, p)."""
 
-    __slots__ = ("eps", "M", "dedt", "dims")
+    __slots__ = ("eps", "M", "dedt", "w1", "w2", "dims")
 
     def __init__(self, n: int, m: int, p: int):
         size = n + m + p
@@ -104,6 +168,8 @@ class KKTBuffers:
         self.eps = np.zeros(size)
         self.M = np.zeros((size, size))
         self.dedt = np.zeros(size)
+        self.w1 = np.zeros(p)
+        self.w2 = np.zeros(p)
 
 
 def evaluate(snap: Snapshot, y: np.ndarray, tau: float = 1e-8, buffers: KKTBuffers | None = None):
@@ -111,7 +177,7 @@ def evaluate(snap: Snapshot, y: np.ndarray, tau: float = 1e-8, buffers: KKTBuffe
     if buffers is None:
         buffers = KKTBuffers(*snap.dims)
     norm = kkt_terms(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, snap.dH, snap.drho, snap.dA,
-                     snap.db, snap.dC, snap.dd, y, tau, buffers.eps, buffers.M, buffers.dedt)
+                     snap.db, snap.dC, snap.dd, y, tau, buffers.eps, buffers.M, buffers.dedt, buffers.w1, buffers.w2)
     return buffers.eps, buffers.M, buffers.dedt, norm
 
 
