@@ -11,7 +11,18 @@ the joint-position limits enter through the velocity bounds d⁻(q) ≤ q̇ ≤ 
     ξ₁ = κ₁ q⁻,  ξ₂ = κ₂ q⁺,  ξ₃ = q⁻ − ξ₁,  ξ₄ = q⁺ − ξ₂,  0 < κ₁, κ₂ < 1
 
 so the admissible velocity towards a limit falls smoothly to 0 at the limit. J is the 3×n
-position Jacobian of the end-effector frame (Pinocchio, LOCAL_WORLD_ALIGNED).
+position Jacobian of the end-effector frame (Pinocchio, LOCAL_WORLD_ALIGNED); n = the model's nv.
+
+The soft task (``task="soft"``; NOT in the paper, ours, off by default) puts a slack s ∈ R³ on
+the end-effector task, with weight μ = ``task_weight``:
+
+    min  ½ q̇ᵀq̇ + ρᵀq̇ + (μ/2) sᵀs    s.t.  J(q) q̇ − s = ẇ(t),   d⁻(q) ≤ q̇ ≤ d⁺(q)      (soft)
+
+i.e. eq. (2) with x = [q̇; s] (n + 3), H = diag(I, μI), ρ = [ι(q − q₀); 0], A = [J, −I], b as
+above, C = [I 0; −I 0], d as above. It is always feasible (q̇ = 0, s = −b; d⁻ ≤ 0 ≤ d⁺ always)
+and A has full row rank at every pose (the −I block), so every model runs on it unchanged: it is
+just another TVQP for ``solvers``. As μ → ∞ it tends to the hard task; s = J q̇ − ẇ is the
+end-effector velocity the arm fails to follow.
 
 Time derivatives for the ZNN-type models (eq. 7's N and σ), along the current q̇ = x:
   Ȧ = J̇(q, q̇) (Pinocchio's frame Jacobian time variation), ρ̇ = ι q̇, ḃ = ẅ,
@@ -44,6 +55,7 @@ from numba import njit
 from solvers import Snapshot
 
 LIMIT_CENTERS = ("paper", "midpoint")
+TASKS = ("hard", "soft")  # eq. (26) (the paper) / with the slack of the module docstring (ours)
 
 
 def smoothing_zones(q_lower, q_upper, kappa1: float, kappa2: float, limit_center: str = "paper"):
@@ -133,8 +145,8 @@ def _assemble(q, x, q0, iota, J6, dJ6, p, w, wd, wdd, kp, vmin, vmax, xi1, xi2, 
     b00, b11, b22 = (g00 - tr) / pp, (g11 - tr) / pp, (g22 - tr) / pp
     b01, b02, b12 = g01 / pp, g02 / pp, g12 / pp
     detb = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02)
-    r = max(-1.0, min(1.0, detb / 2.0))
-    phi = math.acos(r) / 3.0
+    rc = max(-1.0, min(1.0, detb / 2.0))
+    phi = math.acos(rc) / 3.0
     return tr + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
@@ -150,16 +162,25 @@ class KinematicQP:
     q_lower, q_upper : joint-position limits q⁻, q⁺ [rad].
     qdot_max : joint-velocity bound, q̇± = ±qdot_max [rad/s] (scalar or (n,)).
     iota, kappa1, kappa2, kp, limit_center : see the module docstring.
+    task : "hard" (eq. 26) or "soft" (ours; x = [q̇; s]); task_weight : μ > 0 of the soft task.
+    data : the experiment's one pinocchio.Data (None: a new one). Every method writes into it;
+        :meth:`update` recomputes everything it reads, so no state leaks between calls.
     """
 
     def __init__(self, model: pin.Model, ee_frame_id: int, path, q0, q_lower, q_upper,
                  qdot_max, iota: float, kappa1: float, kappa2: float, kp: float = 0.0,
-                 limit_center: str = "paper"):
+                 limit_center: str = "paper", task: str = "hard", task_weight: float = 1e4,
+                 data: pin.Data | None = None):
         n = model.nv
         if model.nq != n:
             raise ValueError(f"the arm model must have nq == nv, got nq={model.nq}, nv={n}")
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
+        if not (isinstance(task_weight, (int, float)) and math.isfinite(task_weight) and task_weight > 0):
+            raise ValueError(f"task_weight μ must be a finite number > 0, got {task_weight!r}")
         self.model = model
-        self.data = model.createData()
+        self.data = model.createData() if data is None else data
+        self.task, self.task_weight = task, float(task_weight)
         self.frame_id = int(ee_frame_id)
         self.path = path
         self.n = n
@@ -177,19 +198,34 @@ class KinematicQP:
         self.iota, self.kp = float(iota), float(kp)
         self.xi1, self.xi2, self.xi3, self.xi4 = smoothing_zones(self.q_lower, self.q_upper, kappa1, kappa2,
                                                                  limit_center)
-        I = np.eye(n)
+        nx = n + 3 if task == "soft" else n  # decision variables: q̇, and the slack s of the soft task
+        self.nx = nx
+        H = np.eye(nx)
+        H[n:, n:] *= self.task_weight
+        A = np.zeros((3, nx))
+        if task == "soft":
+            A[:, n:] = -np.eye(3)  # the slack block (constant; _assemble fills A[:, :n])
+        C = np.zeros((2 * n, nx))
+        C[:, :n] = np.vstack([np.eye(n), -np.eye(n)])
         self.snap = Snapshot(
-            H=I.copy(), rho=np.zeros(n), A=np.zeros((3, n)), b=np.zeros(3),
-            C=np.ascontiguousarray(np.vstack([I, -I])), d=np.zeros(2 * n),
-            dH=np.zeros((n, n)), drho=np.zeros(n), dA=np.zeros((3, n)), db=np.zeros(3),
-            dC=np.zeros((2 * n, n)), dd=np.zeros(2 * n))
+            H=H, rho=np.zeros(nx), A=A, b=np.zeros(3), C=C, d=np.zeros(2 * n),
+            dH=np.zeros((nx, nx)), drho=np.zeros(nx), dA=np.zeros((3, nx)), db=np.zeros(3),
+            dC=np.zeros((2 * n, nx)), dd=np.zeros(2 * n))
         self.w, self.wd, self.wdd = np.zeros(3), np.zeros(3), np.zeros(3)
         self.p = np.zeros(3)  # f(q): end-effector position of the last update
         self.sigma_min = 0.0  # σ_min(J) of the last update
         self._lwa = pin.LOCAL_WORLD_ALIGNED
 
+    @property
+    def dims(self) -> tuple[int, int, int]:
+        """(n_x, m, p) of the TVQP: n_x = n (hard) or n + 3 (soft), m = 3, p = 2n."""
+        return self.nx, 3, 2 * self.n
+
     def update(self, q: np.ndarray, qdot: np.ndarray, t: float) -> Snapshot:
-        """Fill and return the (shared) snapshot at (q, q̇ = qdot, t); also sets p, w, σ_min."""
+        """Fill and return the (shared) snapshot at (q, q̇ = qdot, t); also sets p, w, σ_min.
+
+        qdot is the arm's q̇ (n entries: for the soft task the first n of x = [q̇; s]).
+        """
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, qdot)  # FK, J and J̇ of every joint
         self.p[:] = pin.updateFramePlacement(model, data, fid).translation
@@ -212,15 +248,18 @@ class KinematicQP:
         n = self.n
         return -d[n:], d[:n].copy(), -dd[n:], dd[:n].copy()
 
+    def in_band(self, q) -> np.ndarray:
+        """(n,) bool: joint i lies inside its eq. (27) smoothing band (q < ξ₁ or q > ξ₂) at q."""
+        q = np.asarray(q, dtype=np.float64).reshape(self.n)
+        return (q < self.xi1) | (q > self.xi2)
+
     def ee_position(self, q) -> np.ndarray:
-        """f(q), the end-effector position (uses a scratch Data, leaves the loop's untouched)."""
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=np.float64))
-        return data.oMf[self.frame_id].translation.copy()
+        """f(q), the end-effector position (in the experiment's Data; update() recomputes it)."""
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=np.float64))
+        return self.data.oMf[self.frame_id].translation.copy()
 
     def jacobian(self, q) -> np.ndarray:
-        """J(q), the 3×n position Jacobian (scratch Data)."""
-        data = self.model.createData()
-        pin.computeJointJacobians(self.model, data, np.asarray(q, dtype=np.float64))
-        pin.updateFramePlacements(self.model, data)
-        return pin.getFrameJacobian(self.model, data, self.frame_id, self._lwa)[:3].copy()
+        """J(q), the 3×n position Jacobian (in the experiment's Data)."""
+        pin.computeJointJacobians(self.model, self.data, np.asarray(q, dtype=np.float64))
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameJacobian(self.model, self.data, self.frame_id, self._lwa)[:3].copy()

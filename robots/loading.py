@@ -1,8 +1,10 @@
 """Load a robot arm by name into Pinocchio (kinematics) and yourdfpy (meshes for viser).
 
-``load_robot("panda" | "rizon4", offline=None)`` returns a :class:`Robot`: a Pinocchio model of the
-seven arm joints, its own joint and velocity limits from the URDF, the end-effector frame, a home
-pose, and a lazily loaded ``yourdfpy.URDF`` whose meshes resolve (for ``viser.extras.ViserUrdf``).
+``load_robot(name, offline=None)`` (``name`` one of :data:`ROBOTS`, derived from :data:`SPECS`)
+returns a :class:`Robot`: a Pinocchio model of the arm joints (n = nq = nv from the model: 7 for the
+Panda and the Rizon 4, 6 for the UR5), its own joint and velocity limits from the URDF, the
+end-effector frame, a home pose, and a lazily loaded ``yourdfpy.URDF`` whose meshes resolve (for
+``viser.extras.ViserUrdf``). A new robot is one :class:`RobotSpec` entry in ``SPECS``.
 
 Sources, in order (``robot.source`` says which one was used):
 
@@ -20,13 +22,13 @@ Sources, in order (``robot.source`` says which one was used):
   failure), the network is never touched:
     * panda: the Panda of the example-robot-data wheel (``cmeel.prefix/share/example-robot-data``),
       the same description robot_descriptions clones (a newer release of it).
-    * rizon4: ``robots/urdf/rizon4.urdf``, written from the manufacturer's figures in
-      shared/robots/rizon4-kinematics.md, with primitive geometry (spheres and cylinders).
+    * rizon4: ``robots/urdf/rizon4.urdf``, written from the manufacturer's published kinematic
+      figures, with primitive geometry (spheres and cylinders).
+    * ur5: always offline (robot_descriptions has no description of this UR5 release):
+      ``ur_description/urdf/ur5_robot.urdf`` of the example-robot-data wheel (ROS-Industrial's
+      ``ur_description``, the arm's own ±2π joint ranges, elbow ±π).
 
-End effector (choice documented here): the Panda's hand TCP ``panda_hand_tcp`` (0.1034 m along
-the hand's z axis, between the fingertips; added as a Pinocchio frame if a URDF lacks it), the
-Rizon 4's ``flange``. The Panda's finger joints are locked closed (0) with
-``pinocchio.buildReducedModel``, so ``nq == 7`` for both robots.
+End effector, home pose and offline source of each robot: ``robots.specs`` (the robot registry).
 """
 
 from __future__ import annotations
@@ -41,52 +43,18 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-ROBOTS: tuple[str, ...] = ("panda", "rizon4")
+from .specs import ROBOTS, SPECS, RobotSpec
+
+__all__ = ["ROBOTS", "SPECS", "RobotSpec", "Robot", "Source", "load_robot", "online_failure"]
+
 DEFAULT_ONLINE_TIMEOUT = 60.0  # seconds for the whole online attempt (clone + xacro), child process
 _URDF_DIR = Path(__file__).resolve().parent / "urdf"
-_PANDA_TCP_OFFSET = 0.1034  # m along panda_hand z: Franka's documented flange-to-TCP distance (107 mm is link8)
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """What load_robot needs to know about one robot (one per name in ROBOTS)."""
-
-    name: str
-    description: str  # robot_descriptions module name
-    cache_dir_name: str  # its repository's directory in the robot_descriptions cache
-    needs_xacro: bool  # the online description is a xacro file (needs the xacrodoc package)
-    arm_joints: tuple[str, ...]  # the 7 arm joints, in the order of q
-    ee_frame: str
-    q_home: tuple[float, ...]
-    locked_value: float = 0.0  # value of every non-arm joint (Panda fingers: 0 = closed)
-
-
-SPECS: dict[str, RobotSpec] = {
-    "panda": RobotSpec(
-        name="panda",
-        description="panda_description",
-        cache_dir_name="example-robot-data",
-        needs_xacro=False,
-        arm_joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
-        ee_frame="panda_hand_tcp",
-        q_home=(0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4),
-    ),
-    "rizon4": RobotSpec(
-        name="rizon4",
-        description="rizon4_description",
-        cache_dir_name="flexiv_description",
-        needs_xacro=True,
-        arm_joints=tuple(f"joint{i}" for i in range(1, 8)),
-        ee_frame="flange",
-        q_home=(0.0, -0.698, 0.0, 1.571, 0.0, 0.698, 0.0),  # the manufacturer's ROS 2 home pose
-    ),
-}
 
 
 @dataclass(frozen=True)
@@ -104,7 +72,11 @@ class Source:
 
 @dataclass(eq=False)
 class Robot:
-    """A 7-joint arm: Pinocchio model (arm joints only), limits, end effector and URDF for meshes."""
+    """An arm: Pinocchio model (arm joints only, n = nq = nv), limits, end effector, URDF for meshes.
+
+    A Robot holds no Pinocchio ``Data``: it is shared (the lab runs several experiments on one),
+    so each :class:`robots.control.Experiment` owns its own ``Data`` and :meth:`fk` uses a scratch one.
+    """
 
     name: str
     source: str
@@ -119,14 +91,14 @@ class Robot:
     urdf_path: str
     package_dirs: tuple[str, ...]
     locked_value: float = 0.0
-    _data: pin.Data = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        self._data = self.model.createData()
 
     @property
     def nq(self) -> int:
         return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        return int(self.model.nv)
 
     def new_data(self) -> pin.Data:
         return self.model.createData()
@@ -140,16 +112,15 @@ class Robot:
         return q
 
     def fk(self, q: np.ndarray) -> np.ndarray:
-        """End-effector position p(q) in the base frame, shape (3,)."""
-        q = self._check_q(q)
-        pin.framesForwardKinematics(self.model, self._data, q)
-        return self._data.oMf[self.ee_frame_id].translation.copy()
+        """End-effector position p(q) in the base frame, shape (3,) (a scratch Data: thread-safe)."""
+        return self.ee_pose(q).translation.copy()
 
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
-        """End-effector pose (position and orientation) in the base frame."""
+        """End-effector pose (position and orientation) in the base frame (a scratch Data)."""
         q = self._check_q(q)
-        pin.framesForwardKinematics(self.model, self._data, q)
-        return pin.SE3(self._data.oMf[self.ee_frame_id])
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        return pin.SE3(data.oMf[self.ee_frame_id])
 
     @functools.cached_property
     def urdf(self):  # -> yourdfpy.URDF (imported lazily: loading meshes takes a moment)
@@ -166,7 +137,7 @@ class Robot:
         )
 
     def urdf_cfg(self, q: np.ndarray) -> np.ndarray:
-        """Map the 7 arm angles to yourdfpy's actuated-joint order (other joints at locked_value)."""
+        """Map the n arm angles to yourdfpy's actuated-joint order (other joints at locked_value)."""
         q = self._check_q(q)
         index = {n: i for i, n in enumerate(self.joint_names)}
         return np.array(
@@ -213,14 +184,15 @@ def load_robot(name: str, offline: bool | None = None, timeout: float | None = N
     if not timeout > 0:
         raise ValueError(f"timeout must be > 0 seconds, got {timeout}")
 
-    source = None if offline else _online_source(spec, timeout)
+    source = None if offline or spec.description is None else _online_source(spec, timeout)
     if source is not None:
         try:
             return _build(spec, source)
         except (RuntimeError, ValueError, OSError) as exc:  # an upstream URDF we cannot use as is
-            _ONLINE_OK.pop(spec.description, None)
-            _ONLINE_FAILED[spec.description] = f"unusable URDF {source.urdf_path}: {exc}"
-    return _build(spec, _offline_source(spec, fallback=not offline))
+            key = str(spec.description)
+            _ONLINE_OK.pop(key, None)
+            _ONLINE_FAILED[key] = f"unusable URDF {source.urdf_path}: {exc}"
+    return _build(spec, _offline_source(spec, fallback=not offline and spec.description is not None))
 
 
 def _build(spec: RobotSpec, source: Source) -> Robot:
@@ -238,18 +210,19 @@ def _build(spec: RobotSpec, source: Source) -> Robot:
         q_ref[full.joints[jid].idx_q : full.joints[jid].idx_q + full.joints[jid].nq] = spec.locked_value
     model = pin.buildReducedModel(full, locked, q_ref) if locked else full
     joint_names = [model.names[j] for j in range(1, model.njoints)]
-    if model.nq != 7 or joint_names != list(spec.arm_joints):
-        raise RuntimeError(f"{spec.name}: expected the 7 arm joints {spec.arm_joints}, got {joint_names}")
+    if joint_names != list(spec.arm_joints) or model.nq != spec.n or model.nv != spec.n:
+        raise RuntimeError(f"{spec.name}: expected the {spec.n} one-dof arm joints {spec.arm_joints} "
+                           f"(nq = nv = {spec.n}), got {joint_names} (nq = {model.nq}, nv = {model.nv})")
     if not model.existFrame(spec.ee_frame):
-        if spec.name != "panda":
+        if spec.tcp_parent is None or not model.existFrame(spec.tcp_parent):
             raise RuntimeError(f"{source.urdf_path} has no end-effector frame {spec.ee_frame!r}")
-        hand = model.frames[model.getFrameId("panda_hand")]
+        parent = model.frames[model.getFrameId(spec.tcp_parent)]
         model.addFrame(
             pin.Frame(
                 spec.ee_frame,
-                hand.parentJoint,
-                model.getFrameId("panda_hand"),
-                hand.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, _PANDA_TCP_OFFSET])),
+                parent.parentJoint,
+                model.getFrameId(spec.tcp_parent),
+                parent.placement * pin.SE3(np.eye(3), np.array(spec.tcp_offset, dtype=float)),
                 pin.FrameType.OP_FRAME,
             )
         )
@@ -276,16 +249,18 @@ def _build(spec: RobotSpec, source: Source) -> Robot:
 
 def _offline_source(spec: RobotSpec, fallback: bool) -> Source:
     suffix = " (offline fallback)" if fallback else " (offline)"
-    if spec.name == "panda":
+    if spec.offline_base == "example-robot-data":
         share = Path(str(importlib.metadata.distribution("example-robot-data").locate_file(
             "cmeel.prefix/share"
         )))
-        urdf = share / "example-robot-data" / "robots" / "panda_description" / "urdf" / "panda.urdf"
+        urdf = share / "example-robot-data" / spec.offline_urdf
         if not urdf.is_file():
-            raise FileNotFoundError(f"example-robot-data's panda.urdf not found at {urdf}")
+            raise FileNotFoundError(f"example-robot-data's {spec.offline_urdf} not found at {urdf}")
         # package://example-robot-data/robots/... resolves against the share directory
         return Source("example-robot-data" + suffix, str(urdf), (str(share),))
-    urdf = _URDF_DIR / f"{spec.name}.urdf"
+    if spec.offline_base != "robots/urdf":
+        raise ValueError(f"{spec.name}: unknown offline_base {spec.offline_base!r}")
+    urdf = _URDF_DIR / spec.offline_urdf
     return Source(f"robots/urdf/{urdf.name}" + suffix, str(urdf), (str(_URDF_DIR),))
 
 
@@ -313,6 +288,8 @@ def robot_descriptions_cache() -> Path:
 
 def _online_source(spec: RobotSpec, timeout: float) -> Source | None:
     """robot_descriptions' description in a bounded child process; None (and a clean cache) on failure."""
+    if spec.description is None or spec.cache_dir_name is None:
+        return None
     key = spec.description
     if key in _ONLINE_OK:
         return _ONLINE_OK[key]
@@ -371,4 +348,5 @@ def _last_error(stderr: str, returncode: int) -> str:
 
 def online_failure(name: str) -> str | None:
     """Why this process's online attempt for robot ``name`` failed (None if none failed)."""
-    return _ONLINE_FAILED.get(SPECS[name].description) if name in SPECS else None
+    key = SPECS[name].description if name in SPECS else None
+    return None if key is None else _ONLINE_FAILED.get(key)

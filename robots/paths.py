@@ -3,7 +3,13 @@
 Each path is a planar closed curve s(t) = (s_x(t), s_y(t), 0) of period T, placed so that it starts
 at the end effector's initial position p0 and lies in the plane z = z₀ = p0_z:
 
-    w(t) = p0 + s(t) − s(0),   ẇ(t) = ṡ(t),   ẅ(t) = s̈(t)
+    w(t) = p0 + o + c·(s(t) − s(0)),   ẇ(t) = c·ṡ(t),   ẅ(t) = c·s̈(t)
+
+with the paper's c = 1 and o = 0. The scale c (``path_scale``) and the offset o (a step of the target
+at t = 0, ``target_offset`` along z) are ours, for the scenarios of ``robots.scenarios``.
+
+The registry: every path class is registered with ``@register`` under its ``name``; ``PATHS`` and
+:func:`make_path` derive from it (a new path is one registered class).
 
 * ``heart``      eq. (28): s = a(2 sin θ − sin 2θ,  2 cos θ − cos 2θ − 1),  θ = 2πt/T
 * ``lissajous``  eq. (29): s = (A sin(2πa t/T + δ),  B sin(2πb t/T)),  A = B = 0.06 m, a = 3, b = 2, δ = π/2
@@ -25,8 +31,6 @@ import math
 
 import numpy as np
 
-PATHS = ("heart", "lissajous", "five-petal")
-
 # eq. (29) and (30) constants (given by the paper)
 LISSAJOUS_A = 0.06
 LISSAJOUS_B = 0.06
@@ -38,21 +42,34 @@ PLUM_N = 5
 
 
 class Path:
-    """A planar closed path w(t) through p0 (see the module docstring). Subclasses give ``shape``."""
+    """A planar closed path w(t) from p0 (see the module docstring). Subclasses give ``shape``.
+
+    scale: c > 0, the factor on s(t) − s(0) (1 = the paper); offset: o, the target's step at t = 0
+    [m], a 3-vector (0 = the paper: w(0) = p0).
+    """
 
     name = "path"
     equation = ""
+    params: tuple[str, ...] = ()  # the shape parameters (ExperimentConfig fields) the path reads
 
-    def __init__(self, p0, period: float):
+    def __init__(self, p0, period: float, *, scale: float = 1.0, offset=(0.0, 0.0, 0.0)):
         p0 = np.asarray(p0, dtype=np.float64).reshape(-1)
         if p0.shape != (3,) or not np.all(np.isfinite(p0)):
             raise ValueError(f"p0 must be a finite 3-vector, got {p0!r}")
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f"period (duration T) must be > 0 s, got {period}")
+        if not (scale > 0 and math.isfinite(scale)):
+            raise ValueError(f"path_scale must be a finite number > 0, got {scale}")
+        off = np.asarray(offset, dtype=np.float64).reshape(-1)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise ValueError(f"offset must be a finite 3-vector [m], got {offset!r}")
         self.p0 = p0.copy()
         self.period = float(period)
+        self.scale = float(scale)
+        self.offset = off
         sx, sy = self.shape(0.0)[:2]
-        self._origin = (self.p0[0] - sx, self.p0[1] - sy, self.p0[2])
+        c = self.scale
+        self._origin = (self.p0[0] + off[0] - c * sx, self.p0[1] + off[1] - c * sy, self.p0[2] + off[2])
 
     def shape(self, t: float) -> tuple[float, float, float, float, float, float]:
         """(s_x, s_y, ṡ_x, ṡ_y, s̈_x, s̈_y) at t."""
@@ -62,14 +79,15 @@ class Path:
         """Write w(t), ẇ(t), ẅ(t) into the given (3,) arrays (no allocation)."""
         sx, sy, dx, dy, ddx, ddy = self.shape(t)
         ox, oy, oz = self._origin
-        w[0] = ox + sx
-        w[1] = oy + sy
+        c = self.scale
+        w[0] = ox + c * sx
+        w[1] = oy + c * sy
         w[2] = oz
-        wd[0] = dx
-        wd[1] = dy
+        wd[0] = c * dx
+        wd[1] = c * dy
         wd[2] = 0.0
-        wdd[0] = ddx
-        wdd[1] = ddy
+        wdd[0] = c * ddx
+        wdd[1] = c * ddy
         wdd[2] = 0.0
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -87,20 +105,33 @@ class Path:
         return max(float(np.linalg.norm(self.at(t)[1])) for t in np.linspace(0.0, self.period, count))
 
 
+_REGISTRY: dict[str, type[Path]] = {}
+
+
+def register(cls: type[Path]) -> type[Path]:
+    """Class decorator: add a Path subclass to the registry under ``cls.name``."""
+    if cls.name in _REGISTRY:
+        raise ValueError(f"path {cls.name!r} registered twice")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+@register
 class Heart(Path):
     """Eq. (28): x = a(2 sin θ − sin 2θ), y = a(2 cos θ − cos 2θ) − a, θ = 2πt/T."""
 
     name = "heart"
     equation = "eq. (28)"
+    params = ("heart_scale",)
 
-    def __init__(self, p0, period: float, scale: float):
-        if not (scale > 0 and math.isfinite(scale)):
-            raise ValueError(f"heart_scale must be > 0 m, got {scale}")
-        self.scale = float(scale)
-        super().__init__(p0, period)
+    def __init__(self, p0, period: float, heart_scale: float = 0.025, **kw):
+        if not (heart_scale > 0 and math.isfinite(heart_scale)):
+            raise ValueError(f"heart_scale must be > 0 m, got {heart_scale}")
+        self.a = float(heart_scale)
+        super().__init__(p0, period, **kw)
 
     def shape(self, t):
-        a = self.scale
+        a = self.a
         om = 2.0 * math.pi / self.period
         th = om * t
         s1, c1, s2, c2 = math.sin(th), math.cos(th), math.sin(2 * th), math.cos(2 * th)
@@ -109,6 +140,7 @@ class Heart(Path):
                 a * om * om * (-2 * s1 + 4 * s2), a * om * om * (-2 * c1 + 4 * c2))
 
 
+@register
 class Lissajous(Path):
     """Eq. (29): x = A sin(2πa t/T + δ), y = B sin(2πb t/T)."""
 
@@ -125,6 +157,7 @@ class Lissajous(Path):
                 -A * wa * wa * math.sin(pa), -B * wb * wb * math.sin(pb))
 
 
+@register
 class FivePetal(Path):
     """Eq. (30): x = r(cos φ + cos(nφ)/n), y = r(sin φ + sin(nφ)/n), φ = 2π sin²(πt/(2T))."""
 
@@ -145,12 +178,17 @@ class FivePetal(Path):
                 d2x_dphi * dphi * dphi + dx_dphi * ddphi, d2y_dphi * dphi * dphi + dy_dphi * ddphi)
 
 
-def make_path(name: str, p0, period: float, heart_scale: float) -> Path:
-    """The path ``name`` (one of ``PATHS``) through p0 with period T = ``period``."""
-    if name == "heart":
-        return Heart(p0, period, heart_scale)
-    if name == "lissajous":
-        return Lissajous(p0, period)
-    if name == "five-petal":
-        return FivePetal(p0, period)
-    raise ValueError(f"unknown path {name!r}; valid paths: {', '.join(PATHS)}")
+PATHS: tuple[str, ...] = tuple(_REGISTRY)
+
+
+def make_path(name: str, p0, period: float, heart_scale: float = 0.025, *, scale: float = 1.0,
+              offset=(0.0, 0.0, 0.0)) -> Path:
+    """The registered path ``name`` (one of ``PATHS``) from p0 with period T = ``period``.
+
+    heart_scale is the heart's a (eq. 28; the other paths ignore it); scale, offset: see :class:`Path`.
+    """
+    cls = _REGISTRY.get(name)
+    if cls is None:
+        raise ValueError(f"unknown path {name!r}; valid paths: {', '.join(PATHS)}")
+    shape_params = {"heart_scale": heart_scale}  # every shape parameter a path may read (cls.params)
+    return cls(p0, period, scale=scale, offset=offset, **{k: shape_params[k] for k in cls.params})

@@ -150,8 +150,8 @@ def test_unreachable_and_too_fast_paths(robots):
 
 
 def test_config_errors_name_choices(robots):
-    with pytest.raises(ValueError, match="panda, rizon4"):
-        ExperimentConfig(robot="ur5").validate()
+    with pytest.raises(ValueError, match="panda, rizon4, ur5"):
+        ExperimentConfig(robot="kuka").validate()
     with pytest.raises(ValueError, match="heart, lissajous, five-petal"):
         ExperimentConfig(path="circle").validate()
     with pytest.raises(ValueError, match="sptc-an-foznn"):

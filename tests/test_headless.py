@@ -66,7 +66,7 @@ def test_unreachable_path(capsys):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--robot", "ur5"], "rizon4"), (["--path", "circle"], "lissajous"), (["--model", "foo"], "sptc-an-foznn"),
+    (["--robot", "kuka"], "ur5"), (["--path", "circle"], "lissajous"), (["--model", "foo"], "sptc-an-foznn"),
 ])
 def test_bad_names_exit_2(capsys, args, needle):
     assert main(args) == 2

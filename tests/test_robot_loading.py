@@ -28,8 +28,9 @@ def robots():
     return {name: load_robot(name, offline=True) for name in ROBOTS}
 
 
-def test_robots_names():
-    assert ROBOTS == ("panda", "rizon4")
+def test_robots_names_derive_from_specs():
+    assert ROBOTS == tuple(loading.SPECS) == ("panda", "rizon4", "ur5")
+    assert all(name == spec.name for name, spec in loading.SPECS.items())
 
 
 @pytest.mark.parametrize("name", ROBOTS)
@@ -46,15 +47,18 @@ def test_offline_env_never_touches_network(name, monkeypatch):
 def test_sources(robots):
     assert robots["panda"].source == "example-robot-data (offline)"
     assert robots["rizon4"].source == "robots/urdf/rizon4.urdf (offline)"
+    assert robots["ur5"].source == "example-robot-data (offline)"
+    assert robots["ur5"].urdf_path.endswith("ur_description/urdf/ur5_robot.urdf")
 
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_arm_shape_limits_and_home(robots, name):
     r = robots[name]
-    assert r.nq == 7 and r.model.nq == 7 and r.model.nv == 7
-    assert len(r.joint_names) == 7
+    n = {"panda": 7, "rizon4": 7, "ur5": 6}[name]  # nq = nv from the model, not assumed
+    assert r.nq == n and r.model.nq == n and r.model.nv == n == loading.SPECS[name].n
+    assert len(r.joint_names) == n
     for a in (r.q_lower, r.q_upper, r.v_max, r.q_home):
-        assert isinstance(a, np.ndarray) and a.shape == (7,)
+        assert isinstance(a, np.ndarray) and a.shape == (n,)
     assert np.all(r.q_lower < r.q_home) and np.all(r.q_home < r.q_upper)
     assert np.all(r.v_max > 0)
     assert r.model.frames[r.ee_frame_id].name == r.ee_frame
@@ -112,8 +116,8 @@ def test_rizon4_limits_from_figures(robots):
 
 
 def test_unknown_name_and_bad_inputs(robots):
-    with pytest.raises(ValueError, match="panda.*rizon4"):
-        load_robot("ur5")
+    with pytest.raises(ValueError, match="panda.*rizon4.*ur5"):
+        load_robot("kuka")
     with pytest.raises(ValueError, match="timeout"):
         load_robot("panda", offline=False, timeout=0)
     with pytest.raises(ValueError, match=r"shape \(7,\)"):
@@ -165,7 +169,7 @@ def test_urdf_cfg_order_and_agreement_with_pinocchio(robots, name):
             assert cfg[k] == 0.0  # Panda finger: closed
     # yourdfpy's forward kinematics agrees with Pinocchio's at the end-effector's parent link
     r.urdf.update_cfg(cfg)
-    link = "panda_hand" if name == "panda" else "flange"
+    link = {"panda": "panda_hand", "rizon4": "flange", "ur5": "tool0"}[name]
     T = r.urdf.get_transform(link, r.urdf.base_link)
     d = r.new_data()
     pin.framesForwardKinematics(r.model, d, q)
@@ -176,7 +180,10 @@ def test_cache_dir_names_match_robot_descriptions():
     from robot_descriptions._repositories import REPOSITORIES
 
     for spec in loading.SPECS.values():
-        assert REPOSITORIES[loading.SPECS[spec.name].cache_dir_name].cache_path == spec.cache_dir_name
+        if spec.description is None:  # offline only (the UR5)
+            assert spec.cache_dir_name is None
+            continue
+        assert REPOSITORIES[spec.cache_dir_name].cache_path == spec.cache_dir_name
 
 
 def _fake_robot_descriptions(tmp_path, body: str):

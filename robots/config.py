@@ -1,0 +1,170 @@
+"""ExperimentConfig: the ONE home of every parameter of a §5 experiment (robot × path × model).
+
+The headless CLI, the browser lab and the sweeps generate their flags and controls from its fields
+and their metadata (``_f``). Where the paper is silent, the field's help says what we chose; the
+fields marked ``ours=True`` are NOT in the paper (additions of ours, off / neutral by default):
+
+  task, task_weight    the soft task (robots.kinematic_qp): a slack s on J q̇ = ẇ, weight μ/2‖s‖²
+  guard                the command guard (robots.guard): the applied q̇ saturated to eq. (27)'s bounds
+  path_scale, target_offset, start_joint/start_side/start_margin, check_reach
+                       the knobs of the scenarios outside the paper's envelope (robots.scenarios)
+  euler_clamp          solvers.params
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import solvers
+from solvers import MODELS, NOISE_KINDS, ModelParams
+
+from .kinematic_qp import LIMIT_CENTERS, TASKS
+from .paths import PATHS
+from .specs import ROBOTS
+
+JOINT_LIMIT_PRESETS = ("robot", "paper")
+# Paper §5.1's joint-angle range (degrees), "consistent with ... the real robot arm" (the Rizon's).
+PAPER_Q_LOWER_DEG = (-161.0, -131.5, -172.5, -107.0, -172.5, -82.5, -172.5)
+PAPER_Q_UPPER_DEG = (161.0, 131.5, 172.5, 155.0, 172.5, 262.5, 172.5)
+
+
+
+def _f(default, help: str, choices=None, *, label: str | None = None, lo: float | None = None,
+       hi: float | None = None, step: float | None = None, lab: bool = False, ours: bool = False,
+       group: str = "Parameters", **kw):
+    """A field with its metadata, the one home of everything a control or a flag needs.
+
+    help: the flag's help and the control's hint; choices: the valid values (a dropdown);
+    label: the control's label (lab=True: the field has a lab control); lo/hi/step: its range;
+    ours: NOT in the paper (the lab labels it "(ours)"); group: the lab folder it sits in.
+    """
+    md: dict = {"help": help, "lab": lab, "ours": ours, "group": group}
+    if choices is not None:
+        md["choices"] = tuple(choices)
+    for key, val in (("label", label), ("lo", lo), ("hi", hi), ("step", step)):
+        if val is not None:
+            md[key] = val
+    return field(default=default, metadata=md, **kw)
+
+
+@dataclass
+class ExperimentConfig:
+    """Every parameter of one §5 experiment (robot × path × model)."""
+
+    robot: str = _f("panda", "robot model", ROBOTS, label="Robot", lab=True, group="Experiment")
+    path: str = _f("heart", "end-effector path (eq. 28–30)", PATHS, label="Path", lab=True,
+                   group="Experiment")
+    model: str = _f("sptc-an-foznn", "neural model (or qp: exact QP by quadprog each step)", tuple(MODELS),
+                    label="Model", lab=True, group="Experiment")
+    duration: float = _f(10.0, "total time [s] = T, the path period (paper silent; we use 10 s)",
+                         label="Duration [s]", lo=1e-6, step=0.5, lab=True)
+    period: float | None = _f(None, "path period T [s]; none → duration (the paper: one period per run)")
+    dt: float = _f(1e-4, "forward-Euler step [s] (paper silent for §5; we use 1e-4: the literal "
+                   "SPTC-AN-FOZNN diverges after t_c = 0.01 s for dt ≥ 5e-4 (REPRODUCTION.md); §4 uses 1e-3)",
+                   label="dt [s]", lo=1e-9, step=1e-5, lab=True)
+    alpha: float = _f(0.5, "fractional order α (§5: 0.5)", label="α", lo=0.05, hi=1.0, step=0.05, lab=True)
+    t_c: float = _f(0.01, "predefined convergence time t_c [s] (§5: 0.01)", label="t_c [s]", lo=1e-9,
+                      step=1e-4, lab=True)
+    gamma: float = _f(2.0, "gain γ (§4: 2; §5 silent)", label="γ", lo=1e-12, step=0.1, lab=True)
+    zeta: float | None = _f(None, "ζ of the anti-noise models; none → the rule ζ = 5Δ (§4)", label="ζ",
+                              lo=0.0, step=0.1, lab=True)
+    euler_clamp: bool = _f(False, "NOT the paper: overshoot-free Euler step of the ZNN activations "
+                           "(solvers.params, euler_clamp); false = the literal model. Applies to the "
+                           "zeroing-type models only; ignored for the gradient-type models and qp",
+                           label="Euler clamp", lab=True, ours=True)
+    noise: str = _f("cos+white", "noise δ(t) kind (§5: cos t + n̄(t))", NOISE_KINDS, label="Noise", lab=True)
+    noise_amplitude: float = _f(1.0, "noise amplitude (§5: 1 → δ = cos t + n̄(t), Δ = 2)",
+                                  label="Noise amplitude", lo=0.0, step=0.1, lab=True)
+    seed: int = _f(0, "seed of the white noise", label="Seed", lo=0, step=1, lab=True)
+    iota: float = _f(1.0, "ι of ρ = ι(q − q₀) (§5: 1)")
+    qdot_max: float = _f(0.65, "joint-velocity bound q̇± = ±qdot_max [rad/s] (§5: 0.65)")
+    kappa1: float = _f(0.8, "κ₁ ∈ (0,1) of eq. (27), lower-limit smoothing (paper silent; we use 0.8)")
+    kappa2: float = _f(0.8, "κ₂ ∈ (0,1) of eq. (27), upper-limit smoothing (paper silent; we use 0.8)")
+    limit_center: str = _f("paper", "centre of eq. (27)'s κ: paper = 0 where q⁻<0<q⁺ else midpoint; "
+                           "midpoint = always the range's midpoint", LIMIT_CENTERS)
+    joint_limits: str = _f("robot", "joint limits: the robot's own, or paper = §5.1's list", JOINT_LIMIT_PRESETS)
+    heart_scale: float = _f(0.025, "heart scale a of eq. (28) [m] (paper silent; we use 0.025)")
+    kp: float = _f(0.0, "position feedback b = ẇ + kp(w − f(q)) [1/s] (extension; 0 = paper)")
+    singular_threshold: float = _f(1e-3, "stop as singular when σ_min(J) falls below this [m/rad]")
+    abort_error: float = _f(0.05, "stop as diverged when the tracking error exceeds this [m]")
+    limit_tolerance: float = _f(1e-9, "a joint beyond its limit by more than this [rad] counts as a violation")
+    stop_on_limit: bool = _f(False, "stop at the first joint-limit violation (else report it at the end)")
+    offline: bool | None = _f(None, "robot loading: offline only (none → env TVQP_OFFLINE)")
+    # --- beyond the paper (ours; the defaults are the paper's literal setting) -------------------
+    task: str = _f("hard", "end-effector task: hard = eq. (26) J q̇ = ẇ (the paper); soft = J q̇ − s = ẇ "
+                   "with (μ/2)‖s‖² in the cost, always feasible (ours)", TASKS, label="Task", lab=True,
+                   ours=True, group="Beyond the paper")
+    task_weight: float = _f(1e4, "μ > 0 of the soft task's (μ/2)‖s‖² (ours; larger tracks closer, "
+                            "REPRODUCTION.md)", label="Task weight μ", lo=1e-3, hi=1e9, lab=True, ours=True,
+                            group="Beyond the paper")
+    guard: bool = _f(False, "command guard (ours): the applied q̇ is saturated to eq. (27)'s bounds "
+                     "d⁻(q) ≤ q̇ ≤ d⁺(q) before the Euler update of q; the network's state is untouched",
+                     label="Command guard", lab=True, ours=True, group="Beyond the paper")
+    path_scale: float = _f(1.0, "scale c of the path's shape about its start point (ours; 1 = the paper)",
+                           label="Path scale", lo=0.05, hi=20.0, step=0.05, lab=True, ours=True,
+                           group="Beyond the paper")
+    target_offset: float = _f(0.0, "step of the target at t = 0 along +z [m]: w(t) = path(t) + offset·e_z "
+                              "(ours; 0 = the paper, w(0) = f(q₀))", ours=True)
+    start_joint: int = _f(0, "start pose (ours): 0 = the robot's home pose; j ≥ 1 (1-based) = the home "
+                          "pose with joint j moved to start_margin inside its start_side limit", ours=True)
+    start_side: str = _f("upper", "which limit of start_joint the start pose sits beside (ours)",
+                         ("lower", "upper"), ours=True)
+    start_margin: float = _f(0.05, "distance of start_joint from its limit at t = 0 [rad] (ours)", ours=True)
+    check_reach: bool = _f(True, "refuse a path that lies beyond the arm's reach before the start "
+                           "(status unreachable); --no-check-reach runs into it", ours=True)
+
+    def validate(self) -> ExperimentConfig:
+        """Raise ValueError naming the first bad field and its valid choices / range."""
+        for f in fields(self):
+            ch = f.metadata.get("choices")
+            if ch is not None and getattr(self, f.name) not in ch:
+                raise ValueError(f"unknown {f.name} {getattr(self, f.name)!r}; valid: {', '.join(ch)}")
+        positive = ("duration", "dt", "t_c", "gamma", "qdot_max", "heart_scale", "singular_threshold",
+                    "abort_error")
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        for name in ("iota", "kp", "noise_amplitude", "limit_tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number ≥ 0, got {v!r}")
+        for name in ("task_weight", "path_scale", "start_margin"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if isinstance(self.target_offset, bool) or not (
+                isinstance(self.target_offset, (int, float)) and math.isfinite(self.target_offset)):
+            raise ValueError(f"target_offset must be a finite number [m], got {self.target_offset!r}")
+        if isinstance(self.start_joint, bool) or not isinstance(self.start_joint, int) or self.start_joint < 0:
+            raise ValueError(f"start_joint must be an integer ≥ 0 (0 = home pose), got {self.start_joint!r}")
+        for name in ("kappa1", "kappa2"):
+            v = getattr(self, name)
+            if not (0.0 < v < 1.0):
+                raise ValueError(f"{name} must be in (0, 1), got {v!r}")
+        if not (0.0 < self.alpha <= 1.0):
+            raise ValueError(f"alpha must be in (0, 1], got {self.alpha!r}")
+        if self.dt >= self.duration:
+            raise ValueError(f"dt must be < duration = {self.duration} s, got dt = {self.dt}")
+        if self.period is not None and not (math.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"period must be > 0 s (or None for duration), got {self.period!r}")
+        if self.zeta is not None and not (math.isfinite(self.zeta) and self.zeta >= 0):
+            raise ValueError(f"zeta must be ≥ 0 (or None for the rule 5Δ), got {self.zeta!r}")
+        return self
+
+    def model_params(self) -> ModelParams:
+        """The solver parameters (γ, t_c, α, ζ) in solvers' one home; the rest keep §4's values."""
+        clamp = self.euler_clamp and solvers.get_spec(self.model).euler_clamp_applies
+        return ModelParams(gamma=self.gamma, t_c=self.t_c, alpha=self.alpha, zeta=self.zeta,
+                           euler_clamp=clamp)
+
+    @property
+    def steps(self) -> int:
+        """Number of Euler steps K = round(T/dt)."""
+        return int(round(self.duration / self.dt))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+

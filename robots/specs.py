@@ -1,0 +1,87 @@
+"""The robot registry: one :class:`RobotSpec` per arm; ``ROBOTS`` is derived from it.
+
+A new robot is one entry of :data:`SPECS` (its URDF source, arm joints in the order of q, end-effector
+frame and home pose); ``robots.loading`` builds the Pinocchio model, and n = nq = nv comes from it.
+
+End effector and home pose (choices documented here):
+  * Panda: the hand TCP ``panda_hand_tcp`` (0.1034 m along the hand's z axis, between the
+    fingertips; added as a Pinocchio frame if a URDF lacks it). The finger joints are locked
+    closed (0) with ``pinocchio.buildReducedModel``. Home: Franka's ready pose.
+  * Rizon 4: the ``flange``. Home: the manufacturer's ROS 2 home pose.
+  * UR5: ``tool0``, the flange frame that coincides with the UR controller's all-zeros TCP.
+    Home q = (0, −π/2, π/2, −π/2, −π/2, 0): upper arm vertical, forearm horizontal (elbow at
+    90°, far from the elbow singularity q₃ = 0), the tool pointing straight down, the wrist
+    centre 0.49 m from the base axis (far from the shoulder singularity) and q₅ = −π/2 (far from
+    the wrist singularity q₅ = 0). The TCP is at (0.487, 0.109, 0.432) m, σ_min(J) = 0.30 m/rad
+    (the Panda's home: 0.28, the Rizon's: 0.26).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_PANDA_TCP_OFFSET = 0.1034  # m along panda_hand z: Franka's documented flange-to-TCP distance (107 mm is link8)
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """What load_robot needs to know about one robot (one entry of SPECS per name)."""
+
+    name: str
+    arm_joints: tuple[str, ...]  # the arm joints, in the order of q (their count is n = nq = nv)
+    ee_frame: str
+    q_home: tuple[float, ...]
+    offline_base: str  # "example-robot-data" (the wheel's share dir) or "robots/urdf" (ours)
+    offline_urdf: str  # the URDF's path below offline_base
+    description: str | None = None  # robot_descriptions module name; None → offline only
+    cache_dir_name: str | None = None  # its repository's directory in the robot_descriptions cache
+    needs_xacro: bool = False  # the online description is a xacro file (needs the xacrodoc package)
+    locked_value: float = 0.0  # value of every non-arm joint (Panda fingers: 0 = closed)
+    tcp_parent: str | None = None  # if ee_frame is missing from a URDF: add it on this frame …
+    tcp_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # … at this offset [m] (parent's axes)
+
+    @property
+    def n(self) -> int:
+        """Number of arm joints (the model's nq = nv once loaded)."""
+        return len(self.arm_joints)
+
+
+SPECS: dict[str, RobotSpec] = {
+    "panda": RobotSpec(
+        name="panda",
+        arm_joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
+        ee_frame="panda_hand_tcp",
+        q_home=(0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4),
+        offline_base="example-robot-data",
+        offline_urdf="robots/panda_description/urdf/panda.urdf",
+        description="panda_description",
+        cache_dir_name="example-robot-data",
+        tcp_parent="panda_hand",
+        tcp_offset=(0.0, 0.0, _PANDA_TCP_OFFSET),
+    ),
+    "rizon4": RobotSpec(
+        name="rizon4",
+        arm_joints=tuple(f"joint{i}" for i in range(1, 8)),
+        ee_frame="flange",
+        q_home=(0.0, -0.698, 0.0, 1.571, 0.0, 0.698, 0.0),  # the manufacturer's ROS 2 home pose
+        offline_base="robots/urdf",
+        offline_urdf="rizon4.urdf",
+        description="rizon4_description",
+        cache_dir_name="flexiv_description",
+        needs_xacro=True,
+    ),
+    "ur5": RobotSpec(
+        name="ur5",
+        arm_joints=("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                    "wrist_2_joint", "wrist_3_joint"),
+        ee_frame="tool0",
+        q_home=(0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0),  # see the module docstring
+        offline_base="example-robot-data",
+        offline_urdf="robots/ur_description/urdf/ur5_robot.urdf",
+    ),
+}
+ROBOTS: tuple[str, ...] = tuple(SPECS)
+
+__all__ = ["ROBOTS", "SPECS", "RobotSpec"]
