@@ -49,3 +49,26 @@ def config_from_args(ns: argparse.Namespace, skip: tuple[str, ...] = ()) -> Expe
     """The ExperimentConfig the parsed flags describe (fields in ``skip`` keep their defaults)."""
     return ExperimentConfig(**{f.name: getattr(ns, f.name) for f in fields(ExperimentConfig)
                                if f.name not in skip})
+
+
+def add_scenario_flag(parser) -> None:
+    """``--scenario NAME`` (robots.scenarios): its values become the flags' defaults; ``list`` lists them."""
+    parser.add_argument("--scenario", metavar="NAME", default=None,
+                        help="start from a named scenario (robots.scenarios): its values become the defaults, "
+                             "other flags override them; 'list' prints the scenarios")
+
+
+def scenario_defaults(argv: list[str]) -> tuple[str | None, ExperimentConfig]:
+    """(scenario name or 'list' or None, the defaults it gives) from ``--scenario`` in argv.
+
+    Raises ValueError (listing the valid names) for an unknown scenario.
+    """
+    from robots.scenarios import get_scenario
+
+    pre = argparse.ArgumentParser(add_help=False)
+    add_scenario_flag(pre)
+    ns, _ = pre.parse_known_args(argv)
+    if ns.scenario in (None, "list"):
+        return ns.scenario, ExperimentConfig()
+    sc = get_scenario(ns.scenario)
+    return sc.name, ExperimentConfig(**sc.values)

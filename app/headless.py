@@ -4,6 +4,9 @@ Every field of :class:`robots.control.ExperimentConfig` is a flag (generated fro
 ``--t-c 0.01``, ``--joint-limits paper``, ``--zeta none``, ``--stop-on-limit`` ...); ``--help`` lists
 them with defaults and choices. Extra flags:
 
+  --scenario NAME  start from a named scenario (robots.scenarios); ``--scenario list`` lists them.
+                   Its values are the defaults, any other flag overrides them; a robot the
+                   scenario cannot run on is refused with the reason (exit 2)
   --json         print one JSON object (the run's summary) instead of the readable summary
   --plot DIR     write Figs. 3–8-style PNGs (joint angles, joint velocities, tracking error, residual)
   --compare      also run the six Table 1 models and qp, for the residual-of-each-model figure
@@ -19,18 +22,21 @@ import argparse
 import json
 import math
 import sys
+from dataclasses import asdict
 
-from app.cli import add_config_flags, config_from_args
-from robots.control import Experiment
+from app.cli import add_config_flags, add_scenario_flag, config_from_args, scenario_defaults
+from robots.control import Experiment, ExperimentConfig
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argparse parser, generated from ExperimentConfig's fields (plus --json, --plot, --compare)."""
+def build_parser(defaults: ExperimentConfig | None = None) -> argparse.ArgumentParser:
+    """The argparse parser, generated from ExperimentConfig's fields (plus --scenario, --json, --plot,
+    --compare); ``defaults`` (e.g. a scenario's values) replace the dataclass defaults."""
     ap = argparse.ArgumentParser(
         prog="python -m app --headless",
         description="Run one §5 kinematic-control experiment (paper eq. 26–30) without a browser.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_config_flags(ap.add_argument_group("experiment (robots.control.ExperimentConfig)"))
+    add_scenario_flag(ap)
+    add_config_flags(ap.add_argument_group("experiment (robots.control.ExperimentConfig)"), defaults)
     o = ap.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     o.add_argument("--plot", metavar="DIR", default=None, help="write Figs. 3–8-style PNGs into DIR")
@@ -57,6 +63,8 @@ def format_summary(s: dict) -> str:
 
     lines = [
         f"{s['robot']} / {s['path']} / {s['model']}  ({s['robot_source']})",
+        f"  scenario                 {s.get('scenario') or 'none'}; task {s['task']}, guard "
+        f"{'on (ours)' if s['guard'] else 'off'}",
         f"  status                   {s['status']}: {s['message']}",
         f"  tracking error  max      {g('max_tracking_error_m', ' m')}",
         f"                  rms      {g('rms_tracking_error_m', ' m')}",
@@ -64,7 +72,13 @@ def format_summary(s: dict) -> str:
         f"  residual median (t≥t_c)  {g('median_residual_after_tc')}",
         f"  joint-limit violation    {g('max_joint_limit_violation_rad', ' rad')}",
         f"  ‖q(T) − q₀‖              {g('return_to_start_error_rad', ' rad')}",
-        f"  max |q̇|                  {g('max_abs_qdot_rad_s', ' rad/s')}",
+        f"  task lag (> 1 mm)        {g('task_lag_s', ' s')}",
+        f"  min limit margin         {g('min_limit_margin_rad', ' rad')} (joint {s['min_limit_margin_joint']})",
+        f"  band entered (joints)    {', '.join(map(str, s['band_entered'])) or 'none'}",
+        f"  max |q̇| applied          {g('max_abs_qdot_rad_s', ' rad/s')}"
+        + ("  EXCEEDS the bound" if s["qdot_bound_exceeded"] else ""),
+        f"  max |q̇| commanded        {g('max_unguarded_qdot_rad_s', ' rad/s')} "
+        f"(guard active {100 * s['guard_active_fraction']:.1f} % of steps)",
         f"  min σ_min(J)             {g('min_sigma_min_J', ' m/rad')}",
         f"  steps                    {s['steps']} ({g('steps_per_second', ' steps/s', '.0f')})",
     ]
@@ -73,13 +87,27 @@ def format_summary(s: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    try:
+        scenario, defaults = scenario_defaults(argv)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if scenario == "list":
+        from robots.scenarios import describe
+
+        print(describe())
+        return 0
+    parser = build_parser(defaults)
     try:
         ns = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2): argparse already printed
         return int(exc.code or 0)
     cfg = config_from_args(ns)
     try:
+        if scenario is not None:
+            from robots.scenarios import scenario_config
+
+            cfg = scenario_config(scenario, **asdict(cfg))  # refuses a robot it cannot run on
         ex = Experiment(cfg)
     except ValueError as exc:
         if ns.json:
@@ -89,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {exc}", file=sys.stderr)
         return 2
     result = ex.run(progress=not ns.json)
-    summary = result.summary()
+    summary = {"scenario": scenario, **result.summary()}
     compare = {}
     if ns.compare:
         from app.study_robots import compare_models

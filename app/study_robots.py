@@ -2,6 +2,8 @@
 
     python -m app.study_robots [--out out/robots] [--duration 10] [--dt 1e-3] [--robots panda rizon4]
                                [--paths heart lissajous five-petal] [--models ...] [--set kp=5 ...]
+    python -m app.study_robots envelope ...      outside the paper's envelope (app.study_envelope)
+    python -m app.study_robots soft-weight ...   the soft task against the hard one, as a function of μ
 
 Writes ``results.md`` and ``results.csv`` (one row per run: the summary of
 :meth:`robots.control.ExperimentResult.summary`) and, per robot × path, Figs. 3–8-style PNGs:
@@ -23,13 +25,15 @@ import numpy as np
 
 from robots.control import Experiment, ExperimentConfig, ExperimentResult
 from robots.loading import ROBOTS, load_robot
-from robots.paths import PATHS
+from robots.paths import PAPER_PATHS
+from robots.specs import PAPER_ROBOTS
 from solvers import MODELS, TABLE1
 
 STUDY_MODELS = TABLE1 + ("qp",)
 COLUMNS = ("robot", "path", "model", "status", "max_tracking_error_m", "rms_tracking_error_m",
            "final_tracking_error_m", "median_residual_after_tc", "max_joint_limit_violation_rad",
-           "return_to_start_error_rad", "max_abs_qdot_rad_s", "steps_per_second", "message")
+           "return_to_start_error_rad", "max_abs_qdot_rad_s", "qdot_bound_exceeded", "min_limit_margin_rad",
+           "min_limit_margin_joint", "band_entered", "task_lag_s", "steps_per_second", "message")
 
 
 def compare_models(cfg: ExperimentConfig, robot=None, models=STUDY_MODELS, progress: bool = False
@@ -157,12 +161,17 @@ def _parse_set(items: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("envelope", "soft-weight"):
+        from app.study_envelope import main as envelope_main
+
+        return envelope_main(argv)
     ap = argparse.ArgumentParser(prog="python -m app.study_robots", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="out/robots")
     ap.add_argument("--duration", type=float, default=ExperimentConfig.duration)
     ap.add_argument("--dt", type=float, default=ExperimentConfig.dt)
-    ap.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=ROBOTS)
-    ap.add_argument("--paths", nargs="+", default=list(PATHS), choices=PATHS)
+    ap.add_argument("--robots", nargs="+", default=list(PAPER_ROBOTS), choices=ROBOTS)
+    ap.add_argument("--paths", nargs="+", default=list(PAPER_PATHS), choices=PAPER_PATHS)
     ap.add_argument("--models", nargs="+", default=list(STUDY_MODELS), choices=tuple(MODELS))
     ap.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
                     help="any other ExperimentConfig field, e.g. kp=5 zeta=20")

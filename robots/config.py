@@ -21,7 +21,7 @@ from solvers import MODELS, NOISE_KINDS, ModelParams
 
 from .kinematic_qp import LIMIT_CENTERS, TASKS
 from .paths import PATHS
-from .specs import ROBOTS
+from .specs import ROBOTS, SPECS
 
 JOINT_LIMIT_PRESETS = ("robot", "paper")
 # Paper §5.1's joint-angle range (degrees), "consistent with ... the real robot arm" (the Rizon's).
@@ -53,7 +53,7 @@ class ExperimentConfig:
     """Every parameter of one §5 experiment (robot × path × model)."""
 
     robot: str = _f("panda", "robot model", ROBOTS, label="Robot", lab=True, group="Experiment")
-    path: str = _f("heart", "end-effector path (eq. 28–30)", PATHS, label="Path", lab=True,
+    path: str = _f("heart", "end-effector path (eq. 28–30; reach: ours)", PATHS, label="Path", lab=True,
                    group="Experiment")
     model: str = _f("sptc-an-foznn", "neural model (or qp: exact QP by quadprog each step)", tuple(MODELS),
                     label="Model", lab=True, group="Experiment")
@@ -104,6 +104,8 @@ class ExperimentConfig:
     path_scale: float = _f(1.0, "scale c of the path's shape about its start point (ours; 1 = the paper)",
                            label="Path scale", lo=0.05, hi=20.0, step=0.05, lab=True, ours=True,
                            group="Beyond the paper")
+    reach_radius: float = _f(1.0, "the reach path's far point: its horizontal distance from the base axis "
+                             "[m] (ours; path=reach only)", ours=True)
     target_offset: float = _f(0.0, "step of the target at t = 0 along +z [m]: w(t) = path(t) + offset·e_z "
                               "(ours; 0 = the paper, w(0) = f(q₀))", ours=True)
     start_joint: int = _f(0, "start pose (ours): 0 = the robot's home pose; j ≥ 1 (1-based) = the home "
@@ -130,15 +132,20 @@ class ExperimentConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number ≥ 0, got {v!r}")
-        for name in ("task_weight", "path_scale", "start_margin"):
+        for name in ("task_weight", "path_scale", "start_margin", "reach_radius"):
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+                what = "task_weight (the soft task's μ)" if name == "task_weight" else name
+                raise ValueError(f"{what} must be a finite number > 0, got {v!r}")
         if isinstance(self.target_offset, bool) or not (
                 isinstance(self.target_offset, (int, float)) and math.isfinite(self.target_offset)):
             raise ValueError(f"target_offset must be a finite number [m], got {self.target_offset!r}")
         if isinstance(self.start_joint, bool) or not isinstance(self.start_joint, int) or self.start_joint < 0:
             raise ValueError(f"start_joint must be an integer ≥ 0 (0 = home pose), got {self.start_joint!r}")
+        n = SPECS[self.robot].n
+        if self.start_joint > n:
+            raise ValueError(f"start_joint = {self.start_joint} but robot {self.robot} has {n} joints "
+                             f"(valid: 0 … {n})")
         for name in ("kappa1", "kappa2"):
             v = getattr(self, name)
             if not (0.0 < v < 1.0):

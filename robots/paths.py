@@ -23,6 +23,12 @@ Choices where the paper is silent (the defaults live in ``robots.control.Experim
   velocity bounds ±0.65 rad/s allow).
 
 Peak end-effector speeds at T = 10 s: heart 0.063 m/s, Lissajous 0.11 m/s, five-petal 0.20 m/s.
+
+Beyond the paper (ours, for the scenarios of ``robots.scenarios``; ``PAPER_PATHS`` are the three above):
+
+* ``reach``  a straight stretch out and back: s = L sin²(πt/T) û, where û is the horizontal unit
+  vector from the base's z axis towards p0 and L = ``reach_radius`` − |p0_xy| (the path's far
+  point lies ``reach_radius`` from the base axis, at p0's height). It starts and ends at rest.
 """
 
 from __future__ import annotations
@@ -50,6 +56,7 @@ class Path:
 
     name = "path"
     equation = ""
+    paper = True  # one of the paper's paths (eq. 28–30); False: ours
     params: tuple[str, ...] = ()  # the shape parameters (ExperimentConfig fields) the path reads
 
     def __init__(self, p0, period: float, *, scale: float = 1.0, offset=(0.0, 0.0, 0.0)):
@@ -178,17 +185,47 @@ class FivePetal(Path):
                 d2x_dphi * dphi * dphi + dx_dphi * ddphi, d2y_dphi * dphi * dphi + dy_dphi * ddphi)
 
 
+@register
+class Reach(Path):
+    """Ours: s = L sin²(πt/T) û, out along the horizontal direction û from the base axis to p0 and back."""
+
+    name = "reach"
+    equation = "ours (not in the paper)"
+    paper = False
+    params = ("reach_radius",)
+
+    def __init__(self, p0, period: float, reach_radius: float = 1.0, **kw):
+        xy = np.asarray(p0, dtype=np.float64).reshape(-1)[:2]
+        r0 = float(np.hypot(xy[0], xy[1])) if xy.shape == (2,) else 0.0
+        if not (math.isfinite(reach_radius) and reach_radius > r0):
+            raise ValueError(f"reach_radius must be a finite number > the start's distance from the base "
+                             f"axis ({r0:.3f} m), got {reach_radius}")
+        self.u = (xy[0] / r0, xy[1] / r0) if r0 > 1e-9 else (1.0, 0.0)
+        self.length = float(reach_radius) - r0
+        super().__init__(p0, period, **kw)
+
+    def shape(self, t):
+        om = math.pi / self.period
+        d = self.length * math.sin(om * t) ** 2
+        dd = self.length * om * math.sin(2.0 * om * t)
+        ddd = 2.0 * self.length * om * om * math.cos(2.0 * om * t)
+        ux, uy = self.u
+        return ux * d, uy * d, ux * dd, uy * dd, ux * ddd, uy * ddd
+
+
 PATHS: tuple[str, ...] = tuple(_REGISTRY)
+PAPER_PATHS: tuple[str, ...] = tuple(n for n, c in _REGISTRY.items() if c.paper)
 
 
 def make_path(name: str, p0, period: float, heart_scale: float = 0.025, *, scale: float = 1.0,
-              offset=(0.0, 0.0, 0.0)) -> Path:
+              offset=(0.0, 0.0, 0.0), reach_radius: float = 1.0) -> Path:
     """The registered path ``name`` (one of ``PATHS``) from p0 with period T = ``period``.
 
-    heart_scale is the heart's a (eq. 28; the other paths ignore it); scale, offset: see :class:`Path`.
+    heart_scale is the heart's a (eq. 28), reach_radius the reach path's far radius; each path reads
+    only its own (``cls.params``). scale, offset: see :class:`Path`.
     """
     cls = _REGISTRY.get(name)
     if cls is None:
         raise ValueError(f"unknown path {name!r}; valid paths: {', '.join(PATHS)}")
-    shape_params = {"heart_scale": heart_scale}  # every shape parameter a path may read (cls.params)
+    shape_params = {"heart_scale": heart_scale, "reach_radius": reach_radius}  # what a path may read
     return cls(p0, period, scale=scale, offset=offset, **{k: shape_params[k] for k in cls.params})

@@ -41,6 +41,7 @@ class RobotSpec:
     locked_value: float = 0.0  # value of every non-arm joint (Panda fingers: 0 = closed)
     tcp_parent: str | None = None  # if ee_frame is missing from a URDF: add it on this frame …
     tcp_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # … at this offset [m] (parent's axes)
+    paper: bool = False  # one of the two arms of the paper's §5
 
     @property
     def n(self) -> int:
@@ -60,6 +61,7 @@ SPECS: dict[str, RobotSpec] = {
         cache_dir_name="example-robot-data",
         tcp_parent="panda_hand",
         tcp_offset=(0.0, 0.0, _PANDA_TCP_OFFSET),
+        paper=True,
     ),
     "rizon4": RobotSpec(
         name="rizon4",
@@ -71,6 +73,7 @@ SPECS: dict[str, RobotSpec] = {
         description="rizon4_description",
         cache_dir_name="flexiv_description",
         needs_xacro=True,
+        paper=True,
     ),
     "ur5": RobotSpec(
         name="ur5",
@@ -83,5 +86,6 @@ SPECS: dict[str, RobotSpec] = {
     ),
 }
 ROBOTS: tuple[str, ...] = tuple(SPECS)
+PAPER_ROBOTS: tuple[str, ...] = tuple(n for n, s in SPECS.items() if s.paper)
 
-__all__ = ["ROBOTS", "SPECS", "RobotSpec"]
+__all__ = ["PAPER_ROBOTS", "ROBOTS", "SPECS", "RobotSpec"]
