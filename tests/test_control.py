@@ -170,3 +170,45 @@ def test_model_params_mapping():
     p = ExperimentConfig(alpha=0.7, t_c=0.02, gamma=3.0, zeta=12.0).model_params()
     assert (p.alpha, p.t_c, p.gamma, p.zeta) == (0.7, 0.02, 3.0, 12.0)
     assert ExperimentConfig().model_params().zeta is None  # → rule ζ = 5Δ
+
+
+def test_recorded_qdot_is_what_was_applied(robots):
+    """qd[k] is the q̇ applied over [t_k, t_k+1); at t_K nothing is applied (NaN), and the network's
+    never-applied final state does not enter max |q̇| (issue 7 §3)."""
+    ex = Experiment(ExperimentConfig(model="sptc-nt-znn", duration=0.05, period=10.0), robots["panda"])
+    res = ex.run()
+    K = res.steps
+    assert np.all(np.isnan(res.qdot[K])) and np.all(np.isfinite(res.qdot[:K]))
+    np.testing.assert_allclose(res.q[1:] - res.q[:-1], ex.config.dt * res.qdot[:-1], atol=1e-15)
+    s = res.summary()
+    assert s["max_abs_qdot_rad_s"] == float(np.abs(res.qdot[:K]).max())
+    final_state = np.abs(ex.stepper.y[:7]).max()  # y_K: computed, never applied
+    assert final_state != s["max_abs_qdot_rad_s"]
+
+
+def test_one_pinocchio_data_per_experiment(robots):
+    rob = robots["panda"]
+    a = Experiment(ExperimentConfig(model="qp", duration=0.01, period=10.0), rob)
+    b = Experiment(ExperimentConfig(model="qp", duration=0.01, period=10.0, path="lissajous"), rob)
+    assert a.kqp.data is a.data and b.kqp.data is b.data and a.data is not b.data
+    assert not hasattr(rob, "_data")  # the (shared) Robot holds none
+    a.step_many(5)
+    p_b = b.p.copy()
+    rob.fk(rob.q_home + 0.3)  # a scratch Data: neither experiment sees it
+    b.step()
+    np.testing.assert_allclose(b.p, p_b, atol=1e-12)
+    np.testing.assert_allclose(b.p, rob.fk(rob.q_home), atol=1e-12)
+
+
+def test_start_pose_beside_a_limit(robots):
+    rob = robots["rizon4"]
+    for side, lim in (("upper", rob.q_upper), ("lower", rob.q_lower)):
+        ex = Experiment(ExperimentConfig(robot="rizon4", model="qp", duration=0.01, start_joint=3, start_side=side,
+                                         start_margin=0.07), rob)
+        assert abs(abs(ex.q0[2] - lim[2]) - 0.07) < 1e-12
+        np.testing.assert_array_equal(np.delete(ex.q0, 2), np.delete(rob.q_home, 2))
+        np.testing.assert_allclose(ex.p0, rob.fk(ex.q0))  # the path starts at f(q0)
+    with pytest.raises(ValueError, match="start_margin"):
+        Experiment(ExperimentConfig(start_joint=1, start_margin=10.0), robots["panda"])
+    with pytest.raises(ValueError, match="start_joint"):
+        ExperimentConfig(start_joint=-1).validate()

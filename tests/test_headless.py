@@ -9,7 +9,9 @@ from robots.control import ExperimentConfig
 
 KEYS = ("max_tracking_error_m", "rms_tracking_error_m", "final_tracking_error_m", "median_residual_after_tc",
         "max_joint_limit_violation_rad", "return_to_start_error_rad", "steps_per_second", "diverged",
-        "status", "message", "robot_source", "config")
+        "status", "message", "robot_source", "config", "max_abs_qdot_rad_s", "qdot_bound_exceeded",
+        "min_limit_margin_rad", "min_limit_margin_joint", "band_entered", "task_lag_s", "guard_active_fraction",
+        "max_unguarded_qdot_rad_s", "scenario")
 
 
 @pytest.fixture(autouse=True)
@@ -84,3 +86,29 @@ def test_readable_summary_and_plots(capsys, tmp_path):
     assert code == 0 and "tracking error" in out and "status" in out
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert len(pngs) == 4 and any("residuals" in p for p in pngs)
+
+
+def test_scenario_list(capsys):
+    from robots.scenarios import SCENARIOS
+
+    assert main(["--scenario", "list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [ln.split()[0] for ln in out] == list(SCENARIOS)
+
+
+def test_scenario_fast_json_panda(capsys):
+    """The fast scenario on the Panda, literal SPTC-AN-FOZNN: it diverges when the bounds bind (t ≈ 0.92 s)."""
+    code, s = run_json(capsys, "--scenario", "fast")
+    assert s["scenario"] == "fast" and s["config"]["period"] == 3.0 and s["config"]["path"] == "five-petal"
+    assert s["robot"] == "panda" and s["model"] == "sptc-an-foznn"
+    assert code == 1 and s["status"] == "diverged" and 0.85 < s["simulated_time_s"] < 1.0
+    assert s["qdot_bound_exceeded"] is True and s["max_abs_qdot_rad_s"] > 0.65
+
+
+def test_scenario_flags_override_and_refusals(capsys):
+    code, s = run_json(capsys, "--scenario", "off-path", "--model", "qp", "--duration", "0.2")
+    assert code == 0 and s["config"]["target_offset"] == 0.02 and s["config"]["duration"] == 0.2
+    assert main(["--scenario", "nope"]) == 2
+    assert "valid: panda-heart" in capsys.readouterr().err
+    assert main(["--scenario", "near-limit", "--robot", "ur5"]) == 2
+    assert "cannot run on robot 'ur5'" in capsys.readouterr().err

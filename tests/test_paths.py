@@ -3,14 +3,16 @@
 import numpy as np
 import pytest
 
-from robots.paths import PATHS, make_path
+from robots import paths as paths_mod
+from robots.paths import PAPER_PATHS, PATHS, make_path
 
 P0 = np.array([0.3, -0.1, 0.5])
 
 
 @pytest.mark.parametrize("name", PATHS)
-def test_derivatives_match_finite_differences(name):
-    path = make_path(name, P0, 10.0, 0.025)
+@pytest.mark.parametrize("scale", [1.0, 2.5])
+def test_derivatives_match_finite_differences(name, scale):
+    path = make_path(name, P0, 10.0, 0.025, scale=scale, offset=(0.0, 0.01, -0.02))
     h = 1e-5
     for t in np.linspace(0.0, 10.0, 23):
         w, wd, wdd = path.at(t)
@@ -53,3 +55,41 @@ def test_unknown_path_names_choices():
         make_path("circle", P0, 10.0, 0.025)
     with pytest.raises(ValueError, match="period"):
         make_path("heart", P0, 0.0, 0.025)
+
+
+def test_registry():
+    assert PATHS == tuple(paths_mod._REGISTRY) == ("heart", "lissajous", "five-petal", "reach")
+    assert PAPER_PATHS == ("heart", "lissajous", "five-petal")
+    for name in PATHS:
+        assert make_path(name, P0, 10.0).name == name
+    with pytest.raises(ValueError, match="registered twice"):
+        paths_mod.register(paths_mod.Heart)
+
+
+@pytest.mark.parametrize("name", PAPER_PATHS)
+def test_scale_and_offset(name):
+    base = make_path(name, P0, 10.0, 0.025)
+    off = np.array([0.0, 0.0, 0.02])
+    big = make_path(name, P0, 10.0, 0.025, scale=3.0, offset=off)
+    for t in np.linspace(0.0, 10.0, 11):
+        w0, wd0, wdd0 = base.at(t)
+        w, wd, wdd = big.at(t)
+        np.testing.assert_allclose(w, P0 + off + 3.0 * (w0 - P0), atol=1e-12)
+        np.testing.assert_allclose(wd, 3.0 * wd0, atol=1e-12)
+        np.testing.assert_allclose(wdd, 3.0 * wdd0, atol=1e-12)
+    with pytest.raises(ValueError, match="path_scale"):
+        make_path(name, P0, 10.0, scale=0.0)
+
+
+def test_reach_path_goes_out_and_back():
+    path = make_path("reach", P0, 8.0, reach_radius=1.1)
+    r0 = np.hypot(P0[0], P0[1])
+    w_mid = path.at(4.0)[0]
+    assert np.isclose(np.hypot(w_mid[0], w_mid[1]), 1.1) and w_mid[2] == P0[2]
+    np.testing.assert_allclose(w_mid[:2] / 1.1, P0[:2] / r0, atol=1e-12)  # radially outwards
+    for t in (0.0, 8.0):
+        w, wd, _ = path.at(t)
+        np.testing.assert_allclose(w, P0, atol=1e-12)
+        np.testing.assert_allclose(wd, 0.0, atol=1e-12)  # starts and ends at rest
+    with pytest.raises(ValueError, match="reach_radius"):
+        make_path("reach", P0, 8.0, reach_radius=0.1)
