@@ -24,6 +24,7 @@ import argparse
 import csv
 import json
 import sys
+import time
 from pathlib import Path
 
 from robots.control import Experiment
@@ -55,8 +56,10 @@ def _row(scenario: str, variant: str, s: dict) -> dict:
     return row
 
 
-def run_grid(robots, scenarios, models, variants, paper_duration: float, dt: float | None, progress=True):
-    """Run the grid; returns the list of rows (one per run, in grid order)."""
+def run_grid(robots, scenarios, models, variants, paper_duration: float, dt: float | None, progress=True,
+             log: Path | None = None):
+    """Run the grid; returns the list of rows (one per run, in grid order). ``log``: a JSON-lines file
+    that receives each row as soon as it is measured (a long run keeps what it measured)."""
     cases = [(sc, r) for sc in scenarios for r in SCENARIOS[sc].robots if r in robots]
     loaded = {r: load_robot(r) for r in sorted({r for _, r in cases})}
     n_clamp = sum(v in CLAMP_VARIANTS for v in variants)
@@ -78,6 +81,9 @@ def run_grid(robots, scenarios, models, variants, paper_duration: float, dt: flo
                 cfg = scenario_config(sc, robot=r, model=m, **extra, **VARIANTS[v])
                 s = Experiment(cfg, loaded[r]).run().summary()
                 rows.append(_row(sc, v, s))
+                if log is not None:
+                    with open(log, "a") as fh:
+                        fh.write(json.dumps(rows[-1], default=str) + "\n")
                 if bar is not None:
                     bar.set_postfix_str(f"{sc}/{r}/{m}/{v}: {s['status']}")
                     bar.update(1)
@@ -98,7 +104,7 @@ def check_rows(rows: list[dict], qdot_max: float = 0.65) -> list[str]:
         if r["max_abs_qdot_rad_s"] > qdot_max + 1e-9:
             why.append(f"max |q̇| {r['max_abs_qdot_rad_s']:.6g} > {qdot_max}")
         if r["status"] in ("diverged", "infeasible"):
-            why.append(f"status {r['status']}: {r['message']}")
+            why.append(f"status {r['status']} ({shown_status(r)}): {r['message']}")
         if why:
             bad.append(f"{r['scenario']}/{r['robot']}/{r['model']}: " + "; ".join(why))
     return bad
@@ -112,9 +118,16 @@ def _g(v, unit=""):
     return str(v)
 
 
+def shown_status(r: dict) -> str:
+    """The status, with "lost" for a run stopped by abort_error (status diverged, the state finite)."""
+    if r["status"] == "diverged" and str(r.get("message", "")).startswith("tracking error"):
+        return "lost"
+    return r["status"]
+
+
 def _cell(r: dict) -> str:
     """status · max error · violation · max |q̇| · min margin."""
-    return (f"{r['status']} · {_g(r['max_tracking_error_m'])} · {_g(r['max_joint_limit_violation_rad'])} · "
+    return (f"{shown_status(r)} · {_g(r['max_tracking_error_m'])} · {_g(r['max_joint_limit_violation_rad'])} · "
             f"{_g(r['max_abs_qdot_rad_s'])} · {_g(r['min_limit_margin_rad'])}")
 
 
@@ -139,7 +152,8 @@ def write(rows: list[dict], out: Path, variants) -> list[str]:
         wr.writerows(rows)
     (out / "results.json").write_text(json.dumps(rows, indent=1, default=str))
     legend = ("Each cell: status · max tracking error [m] · joint-limit violation [rad] · max |q̇| [rad/s] · "
-              "min limit margin [rad]\n\n")
+              "min limit margin [rad]. lost = stopped by abort_error (status diverged, the state finite); "
+              "diverged = the network's state blew up\n\n")
     (out / "results.md").write_text(legend + markdown(rows, variants))
     bad = check_rows(rows)
     checked = [r for r in rows if r["variant"] == "soft+guard" and r["model"] in CHECKED_MODELS]
@@ -201,14 +215,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paper-duration", type=float, default=1.0,
                     help="seconds of the paper's six cases to run (of their 10 s period)")
     ap.add_argument("--dt", type=float, default=None, help="override every scenario's dt (default: 1e-4)")
+    ap.add_argument("--report-only", action="store_true", help="rewrite the tables from OUT/results.json")
     ns = ap.parse_args(argv[1:] if argv and argv[0] == "envelope" else argv)
+    out = Path(ns.out)
+    if ns.report_only:
+        rows = json.loads((out / "results.json").read_text())
+        variants = [v for v in VARIANTS if any(r["variant"] == v for r in rows)]
+        bad = write(rows, out, variants)
+        print((out / "check.md").read_text())
+        return 0 if not bad else 1
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rows.jsonl").write_text("")
+    tic = time.perf_counter()
     try:
-        rows = run_grid(ns.robots, ns.scenarios, ns.models, ns.variants, ns.paper_duration, ns.dt)
+        rows = run_grid(ns.robots, ns.scenarios, ns.models, ns.variants, ns.paper_duration, ns.dt,
+                        log=out / "rows.jsonl")
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = Path(ns.out)
     bad = write(rows, out, ns.variants)
+    dt = ns.dt or 1e-4
+    steps = sum(round(r["simulated_time_s"] / dt) for r in rows if r.get("simulated_time_s"))
+    wall = time.perf_counter() - tic
+    with open(out / "check.md", "a") as fh:
+        fh.write(f"\n{len(rows)} runs, ≈ {steps:,} steps (at dt = {dt:g}), wall time {wall:.0f} s\n")
     print((out / "check.md").read_text())
     print(f"wrote {out / 'results.md'}, {out / 'results.csv'}, {out / 'results.json'}, {out / 'check.md'}")
     return 0 if not bad else 1
