@@ -6,7 +6,7 @@ fields marked ``ours=True`` are NOT in the paper (additions of ours, off / neutr
 
   task, task_weight    the soft task (robots.kinematic_qp): a slack s on J q̇ = ẇ, weight μ/2‖s‖²
   guard                the command guard (robots.guard): the applied q̇ saturated to eq. (27)'s bounds
-  path_scale, target_offset, start_joint/start_side/start_margin, check_reach
+  path_scale, reach_radius, target_offset, start_joint/start_side/start_margin, check_reach
                        the knobs of the scenarios outside the paper's envelope (robots.scenarios)
   euler_clamp          solvers.params
 """

@@ -89,9 +89,10 @@ def test_every_model_runs_on_it_unchanged(panda):
         ex = Experiment(ExperimentConfig(model=model, duration=0.01, period=10.0, task="soft"), panda)
         assert ex.stepper.dims == (10, 3, 14) and ex.stepper.size == 27
         ex.run()
-        assert ex.status in ("done", "diverged"), (model, ex.message)
         if model in ZEROING_MODELS + ("qp", "nifznn"):
             assert ex.status == "done", (model, ex.message)
+        else:  # measured: the state passes 1e10 at step 3–4
+            assert ex.status == "diverged" and "state_limit" in ex.message and ex.k <= 10, (model, ex.message)
     for model in ("gnn", "fo-gnn", "pragnn"):
         ex = Experiment(ExperimentConfig(model=model, duration=0.05, period=10.0, task="soft", task_weight=10.0),
                         panda)
