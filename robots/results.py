@@ -58,12 +58,16 @@ class ExperimentResult:
     joint_names: tuple[str, ...] = ()
     guard_steps: int = 0  # steps in which the guard changed the command
     max_unguarded_qdot: float = float("nan")  # max |x| of the controller's own command
+    # the loop's running max of the joint-limit violation, incl. the q_{k+1} that stopped a
+    # stop_on_limit run (that state is never recorded as a sample: the run ends before t_{k+1})
+    limit_violation: float = 0.0
 
     @classmethod
     def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> ExperimentResult:
         return cls(ex.config, ex.robot.source, ex.status, ex.message, t, q, qd, w, p, res, sig, ex.q0.copy(),
                    ex.q_lower.copy(), ex.q_upper.copy(), ex.k, wall, ex.kqp.xi1.copy(), ex.kqp.xi2.copy(),
-                   tuple(ex.robot.joint_names), ex.guard_steps, ex.max_unguarded_qdot)
+                   tuple(ex.robot.joint_names), ex.guard_steps, ex.max_unguarded_qdot,
+                   float(ex.limit_violation))
 
     @property
     def valid(self) -> np.ndarray:
@@ -84,6 +88,7 @@ class ExperimentResult:
         err = np.linalg.norm(self.tracking_error[v], axis=1) if v.any() else np.array([np.nan])
         qv = self.q[v] if v.any() else self.q0[None, :]
         viol = float(np.max(np.maximum(qv - self.q_upper, self.q_lower - qv).max(axis=1).clip(min=0.0)))
+        viol = max(viol, self.limit_violation)
         cfg = self.config
         after = v & (self.t >= cfg.t_c) & np.isfinite(self.residual)
         reached = self.status in ("done", "limit")

@@ -138,12 +138,13 @@ def test_stop_on_limit_stops_at_the_first_violation(robots):
     assert ex.limit_violation > cfg.limit_tolerance
 
 
-@pytest.mark.xfail(strict=True, reason="robots.control: a run stopped by stop_on_limit does not record the "
-                   "violating q_k, so its summary reports max_joint_limit_violation_rad = 0 with status 'limit'")
 def test_stop_on_limit_summary_reports_the_violation(robots):
+    # the state that crossed the limit ends the run before it is recorded as a sample; the summary
+    # still reports its violation (the loop's running max), not 0
     ex = Experiment(limit_config(stop_on_limit=True), tight_joint1(robots["panda"]))
     s = ex.run().summary()
     assert s["status"] == "limit"
+    assert s["max_joint_limit_violation_rad"] > 0
     assert s["max_joint_limit_violation_rad"] == pytest.approx(ex.limit_violation)
 
 
