@@ -1,0 +1,27 @@
+"""The browser lab: ``python -m app`` serves a viser page at http://127.0.0.1:8080.
+
+A robot arm follows a target path (paper §5) while a recurrent network solves the kinematic-control
+TVQP of eq. (26)–(27) on line; several networks run side by side, each on its own arm (row layout)
+or on one base (overlay), with an error lens that magnifies the tracking error.
+
+  session.py   the runs, applying settings, pacing, lock-step, single step, reset, rates (no viser)
+  history.py   the bounded run history (ring buffer) behind plots, trails, lens and exports
+  controls.py  the controls, generated from ExperimentConfig field metadata; paper preset, status line
+  layout.py    where arms, lens insets and the camera go (pure geometry)
+  meshes.py    the arm's display meshes (per link, decimated)
+  scene.py     the 3D scene: arms, path copies, trails, targets, lens, labels
+  plots.py     the uPlot charts (residual, tracking error, per-axis error, joints)
+  readouts.py  labels, tables, in-band joints
+  scenario.py  the scenario dropdown (robots.scenarios, when present)
+  export.py    CSV / NPZ / PNG and the HTML replay
+  errors.py    the lab's error log (tracebacks to stderr and the page)
+  view.py      Lab: the page around a Session
+  server.py    LabLoop, the flags and main()
+"""
+
+from .server import LAB_DEFAULT_ALSO, LAB_DEFAULTS, LabLoop, build_parser, main, make_lab
+from .session import Session
+from .view import LAB_MODELS, REPLAY_DIR, Lab
+
+__all__ = ["Lab", "LabLoop", "Session", "main", "make_lab", "build_parser", "LAB_MODELS", "LAB_DEFAULTS",
+           "LAB_DEFAULT_ALSO", "REPLAY_DIR"]

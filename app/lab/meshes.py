@@ -1,0 +1,67 @@
+"""The arm's display meshes: one mesh per link, in the link's frame, decimated for the browser.
+
+The URDF's visual meshes (yourdfpy scene of ``Robot.urdf``) are merged per link and, when the
+``fast_simplification`` package is there, decimated to ``MAX_FACES`` per arm (the Panda's visual
+meshes have 135k faces: several arms side by side would cost a software-WebGL browser seconds per
+frame). Each link is posed from Pinocchio's frame placement of the same name, so the lab draws
+any arm that Pinocchio loads, without ViserUrdf, and can recolour an arm (a stopped run turns grey).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+MAX_FACES = 24000  # per arm, after decimation
+
+
+@dataclass(frozen=True)
+class LinkMesh:
+    link: str
+    frame_id: int  # Pinocchio frame of the link
+    vertices: np.ndarray  # (V, 3) float32, link frame
+    faces: np.ndarray  # (F, 3) uint32
+
+
+def _decimate(vertices: np.ndarray, faces: np.ndarray, keep: float) -> tuple[np.ndarray, np.ndarray]:
+    if keep >= 1.0 or len(faces) < 200:
+        return vertices, faces
+    try:
+        import fast_simplification
+    except ImportError:  # optional: full meshes then
+        return vertices, faces
+    v, f = fast_simplification.simplify(vertices.astype(np.float32), faces.astype(np.int64),
+                                        target_reduction=1.0 - keep)
+    return v, f
+
+
+@functools.lru_cache(maxsize=8)
+def link_meshes(robot) -> tuple[LinkMesh, ...]:
+    """The robot's visual meshes grouped by link (cached per Robot object)."""
+    import trimesh
+
+    urdf = robot.urdf
+    scene = urdf.scene
+    parents = scene.graph.transforms.parents
+    by_link: dict[str, list] = {}
+    for name, mesh in scene.geometry.items():
+        if not isinstance(mesh, trimesh.Trimesh):
+            continue
+        link = parents[name]
+        m = trimesh.Trimesh(vertices=np.array(mesh.vertices), faces=np.array(mesh.faces), process=False)
+        m.apply_transform(urdf.get_transform(name, link))
+        by_link.setdefault(link, []).append(m)
+    total = sum(len(m.faces) for ms in by_link.values() for m in ms)
+    keep = min(1.0, MAX_FACES / max(total, 1))
+    out = []
+    for link, ms in by_link.items():
+        if not robot.model.existFrame(link):
+            continue
+        merged = trimesh.util.concatenate(ms) if len(ms) > 1 else ms[0]
+        merged.merge_vertices()
+        v, f = _decimate(np.asarray(merged.vertices), np.asarray(merged.faces), keep)
+        out.append(LinkMesh(link, int(robot.model.getFrameId(link)), np.asarray(v, dtype=np.float32),
+                            np.asarray(f, dtype=np.uint32)))
+    return tuple(out)

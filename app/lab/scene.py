@@ -1,0 +1,267 @@
+"""The lab's 3D scene: one arm per model with its own path copy, trail, target, error lens and label.
+
+Server-global (every tab sees the same). Each arm lives under its own root frame ``/arms/a{j}``
+placed by :mod:`app.lab.layout`, so switching between the row and the overlay layout only moves
+frames and toggles visibility (no mesh is re-sent). Colours come from the model registry
+(``solvers.MODELS``). A run that stopped turns grey. Joints inside their eq. (27) band (where the
+bound towards the nearer limit is smoothed down) wear an amber ball.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import viser
+
+from . import layout as L
+from .meshes import link_meshes
+from .readouts import display_name, label_image, model_color  # noqa: F401 (re-exported)
+
+PATH_COLOR = (40, 70, 200)
+TARGET_COLOR = (250, 190, 0)
+BAND_COLOR = (255, 170, 0)  # amber: a joint inside its eq. (27) band
+GREY = (150, 150, 150)
+FRAME_COLOR = (170, 170, 180)
+TRAIL_SEGMENTS = 300
+LABEL_WIDTH = 0.8  # of the spacing
+LENS_PATH_COLOR = (150, 170, 225)
+FACE_CAMERA = (0.5, 0.5, 0.5, 0.5)  # image plane: local x → world y, local y → world z (faces +x)
+
+
+def _tint(color, amount: float = 0.45) -> tuple[int, int, int]:
+    return tuple(int(round(c + (255 - c) * amount)) for c in color)
+
+
+def polyline(points: np.ndarray, n: int = TRAIL_SEGMENTS, closed: bool = False) -> np.ndarray:
+    """(n, 2, 3) float32 segments through the finite points (padded with zero-length segments)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if closed and len(pts):
+        pts = np.vstack([pts, pts[:1]])
+    if len(pts) > n + 1:
+        pts = pts[np.linspace(0, len(pts) - 1, n + 1).round().astype(int)]
+    if len(pts) == 0:
+        pts = np.zeros((1, 3))
+    if len(pts) < n + 1:
+        pts = np.vstack([np.repeat(pts[:1], n + 1 - len(pts), axis=0), pts])
+    return np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
+
+
+class ArmView:
+    """Scene nodes of one run (all under the root frame ``/arms/a{index}``)."""
+
+    def __init__(self, server: viser.ViserServer, robot, model: str, index: int):
+        sc = server.scene
+        self.server, self.robot, self.index = server, robot, index
+        self.data = robot.model.createData()
+        r = f"/arms/a{index}"
+        self.root = sc.add_frame(r, show_axes=False)
+        self.links = [(lm.frame_id, sc.add_mesh_simple(f"{r}/links/{lm.link}", lm.vertices, lm.faces,
+                                                       color=(200, 200, 200)))
+                      for lm in link_meshes(robot)]
+        self.base = sc.add_cylinder(f"{r}/base", radius=0.16, height=0.01, color=GREY, position=(0, 0, 0.005),
+                                    cast_shadow=False)
+        self.path = sc.add_line_segments(f"{r}/path", polyline(np.zeros((1, 3))), colors=PATH_COLOR,
+                                         thickness=2.5, thickness_units="screen")
+        self.trail = sc.add_line_segments(f"{r}/trail", polyline(np.zeros((1, 3))), colors=GREY,
+                                          thickness=3.0, thickness_units="screen")
+        self.target = sc.add_icosphere(f"{r}/target", radius=0.012, color=TARGET_COLOR, subdivisions=2,
+                                       cast_shadow=False)
+        self.ee = sc.add_icosphere(f"{r}/ee", radius=0.008, color=GREY, subdivisions=2, cast_shadow=False)
+        self.bands = [sc.add_icosphere(f"{r}/band/j{i + 1}", radius=0.06, color=BAND_COLOR, subdivisions=2,
+                                       opacity=0.75, visible=False, cast_shadow=False) for i in range(robot.nq)]
+        self.skeleton = sc.add_line_segments(f"{r}/skeleton", polyline(np.zeros((1, 3)), robot.nq + 1),
+                                             colors=GREY, thickness=5.0, thickness_units="screen", visible=False)
+        self.lens_frame = sc.add_line_segments(f"{r}/lens/frame", polyline(np.zeros((1, 3)), 4),
+                                               colors=FRAME_COLOR, thickness=1.5, thickness_units="screen")
+        self.lens_ref = sc.add_line_segments(f"{r}/lens/path", polyline(np.zeros((1, 3))),
+                                             colors=LENS_PATH_COLOR, thickness=2.0, thickness_units="screen")
+        self.lens_trace = sc.add_line_segments(f"{r}/lens/trace", polyline(np.zeros((1, 3))), colors=GREY,
+                                               thickness=3.5, thickness_units="screen")
+        self.lens_dot = sc.add_icosphere(f"{r}/lens/dot", radius=0.012, color=GREY, subdivisions=2,
+                                         cast_shadow=False)
+        self.label = sc.add_image(f"{r}/label", np.full((4, 4, 4), 255, np.uint8), render_width=0.5,
+                                  render_height=0.1, format="png", wxyz=FACE_CAMERA, cast_shadow=False,
+                                  receive_shadow=False)
+        self.label_text = ""  # what the label image shows, as plain text
+        self.model = ""
+        self.grey: bool | None = None
+        self.lens: L.Lens | None = None
+        self.ghost = False
+        self._band_state = np.zeros(robot.nq, dtype=bool)
+        self.set_model(model)
+
+    def set_model(self, model: str) -> None:
+        self.model = model
+        self.grey = None
+        self.set_grey(False)
+
+    def set_grey(self, grey: bool) -> None:
+        """Model colours while running, grey once the run stopped."""
+        if grey == self.grey:
+            return
+        self.grey = grey
+        color = GREY if grey else model_color(self.model)
+        for _, mesh in self.links:
+            mesh.color = _tint(color, 0.15 if grey else 0.45)
+        self.base.color = color
+        self.ee.color = color
+        self.lens_dot.color = color
+        for h in (self.trail, self.lens_trace, self.skeleton):
+            h.colors = np.broadcast_to(np.array(color, dtype=np.uint8), h.points.shape).copy()
+
+    def set_path(self, points: np.ndarray, lens: L.Lens, spacing: float) -> None:
+        self.spacing = spacing
+        self.path.points = polyline(points, closed=True)
+        self.lens = lens
+        self.lens_ref.points = polyline(lens.map(points) - [0.01, 0, 0], closed=True)  # just behind the trace
+        self.lens_frame.points = polyline(lens.frame_corners(), 4, closed=True)
+        self._label_top = float(lens.frame_corners()[2][2]) + 0.03
+        self._label_x = float(lens.center[0])
+        self.label_width = LABEL_WIDTH * self.spacing
+        self.label_text = ""
+
+    def place(self, base: np.ndarray, ghost: bool) -> None:
+        """Put the arm on its base; a ghost (overlay, not the first arm) is drawn as a skeleton."""
+        self.root.position = tuple(float(x) for x in base)
+        self.ghost = ghost
+        for _, mesh in self.links:
+            mesh.visible = not ghost
+        self.skeleton.visible = ghost
+        for h in (self.base, self.path, self.target, self.lens_ref, self.lens_frame, self.label):
+            h.visible = not ghost
+
+    def show(self, q, w, trail_p, trail_w, k: float | None, in_band) -> None:
+        """Pose the arm at q; trail and lens from the recent samples (K, 3); k: lens gain (None: off)."""
+        model, data = self.robot.model, self.data
+        if np.all(np.isfinite(q)):
+            pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+            for fid, mesh in self.links:
+                m = data.oMf[fid]
+                x, y, z, qw = pin.Quaternion(m.rotation).coeffs()
+                mesh.position = tuple(float(v) for v in m.translation)
+                mesh.wxyz = (float(qw), float(x), float(y), float(z))
+            joints = np.array([data.oMi[j].translation for j in range(1, model.njoints)])
+            if self.ghost:
+                self.skeleton.points = polyline(np.vstack([joints, data.oMf[self.robot.ee_frame_id].translation]),
+                                                self.robot.nq + 1)
+            self._show_bands(joints, in_band)
+        if np.all(np.isfinite(w)):
+            self.target.position = tuple(float(v) for v in w)
+        self.trail.points = polyline(trail_p)
+        if len(trail_p) and np.all(np.isfinite(trail_p[-1])):
+            self.ee.position = tuple(float(v) for v in trail_p[-1])
+        on = k is not None and self.lens is not None
+        for h in (self.lens_trace, self.lens_dot):
+            h.visible = on
+        self.lens_ref.visible = self.lens_frame.visible = (k is not None) and not self.ghost
+        if on:
+            pts = self.lens.clip(self.lens.magnified(trail_w, trail_p, k))
+            self.lens_trace.points = polyline(pts)
+            ok = np.all(np.isfinite(pts), axis=1)
+            if ok.any():
+                self.lens_dot.position = tuple(float(v) for v in pts[ok][-1])
+
+    def _show_bands(self, joints: np.ndarray, in_band) -> None:
+        state = np.zeros(len(self.bands), dtype=bool) if in_band is None else np.asarray(in_band, dtype=bool)
+        for i, ball in enumerate(self.bands):
+            if state[i]:
+                ball.position = tuple(float(v) for v in joints[i])
+            if state[i] != self._band_state[i]:
+                ball.visible = bool(state[i])
+        self._band_state = state.copy()
+
+    def set_label(self, lines: list) -> None:
+        """The floating label: an image (labels in viser 1.x cannot be coloured), redrawn on change."""
+        text = "\n".join(t for t, _, _ in lines)
+        if text == self.label_text:
+            return
+        self.label_text = text
+        img = label_image(lines)
+        h = self.label_width * img.shape[0] / img.shape[1]
+        self.label.image = img[::-1]  # the image plane's rows run upwards
+        self.label.render_width, self.label.render_height = self.label_width, h
+        self.label.position = (self._label_x, 0.0, self._label_top + h / 2)
+
+    def remove(self) -> None:
+        self.root.remove()
+
+
+class LabScene:
+    """The arms, the grid and the camera framing."""
+
+    def __init__(self, server: viser.ViserServer):
+        self.server = server
+        self.arms: list[ArmView] = []
+        self.layout = "row"
+        self.bases = np.zeros((0, 3))
+        server.scene.set_up_direction("+z")
+        self.grid = server.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
+                                          plane="xy")
+        self.spacing = 1.0
+
+    def rebuild(self, robot, models: list[str]) -> None:
+        """One arm per model; arms of the same robot are kept and recoloured (meshes are slow to send)."""
+        keep = [a for a in self.arms if a.robot is robot]
+        for a in self.arms:
+            if a.robot is not robot:
+                a.remove()
+        arms = []
+        for j, m in enumerate(models):
+            if j < len(keep):
+                if keep[j].model != m:
+                    keep[j].set_model(m)
+                arms.append(keep[j])
+            else:
+                arms.append(ArmView(self.server, robot, m, j))
+        for a in keep[len(models):]:
+            a.remove()
+        self.arms = arms
+        self.spacing = L.arm_reach(robot)
+
+    def set_path(self, points: np.ndarray, robot) -> None:
+        """Every arm's path copy and lens inset (above the arm, in front of its top)."""
+        top = float(L.arm_points(robot)[:, 2].max())
+        width = L.LENS_WIDTH * self.spacing
+        center = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        lens = L.Lens(points, (center[0], 0.0, top + 0.12 + 0.5 * width * 1.24), width)
+        for a in self.arms:
+            a.set_path(points, lens, self.spacing)
+
+    def place(self, layout: str) -> None:
+        self.layout = layout
+        self.bases = L.base_positions(len(self.arms), self.spacing, layout)
+        for j, a in enumerate(self.arms):
+            a.place(self.bases[j], ghost=layout == "overlay" and j > 0)
+        ext = np.ptp(self.bases[:, :2], axis=0) + 2.0 if len(self.bases) else np.array([2.0, 2.0])
+        mid = self.bases.mean(axis=0) if len(self.bases) else np.zeros(3)
+        self.grid.width, self.grid.height = float(ext[0]), float(ext[1])
+        self.grid.position = (float(mid[0]) + 0.3, float(mid[1]), 0.0)
+
+    def frame_points(self) -> np.ndarray:
+        """Points the camera must see: every arm, its lens inset and its label."""
+        pts = []
+        for j, a in enumerate(self.arms):
+            if j and self.layout == "overlay":
+                continue
+            b = self.bases[j]
+            pts.append(L.arm_points(a.robot) + b)
+            if a.lens is not None:
+                pts.append(a.lens.frame_corners() + b)
+                w, top = a.label_width / 2, a._label_top + a.label.render_height
+                pts.append(np.array([[a._label_x, -w, top], [a._label_x, w, top]]) + b)
+            pts.append(b + np.array([[0.45, 0, 0], [-0.2, 0, 0]]))
+        return np.vstack(pts)
+
+    def frame_camera(self, clients: bool = True, aspect: float = 1.05) -> None:
+        """Frame all the arms: for tabs that connect later, and (clients=True) for the open ones."""
+        look_at, position = L.fit_camera(self.frame_points(), aspect=aspect)
+        self.server.initial_camera.fov = L.FOV_Y
+        self.server.initial_camera.look_at = look_at
+        self.server.initial_camera.position = position
+        if not clients:
+            return
+        for client in list(self.server.get_clients().values()):
+            client.camera.fov = L.FOV_Y
+            client.camera.position = position
+            client.camera.look_at = look_at

@@ -1,0 +1,132 @@
+"""The lab's entry point (``python -m app``): flags, the background loop, the viser server.
+
+:class:`LabLoop` calls ``Lab.update()`` at ``push_hz``; it is the lab's outermost boundary: an
+exception there is logged with its traceback (stderr and the page's Log), shown in the page, and
+the loop goes on, so the server never dies from a GUI action.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+
+import viser
+
+from app.cli import add_config_flags, config_from_args
+from robots.control import ExperimentConfig
+
+from .layout import LAYOUTS, LENS_CHOICES
+from .session import SPEEDS
+from .view import LAB_MODELS, Lab
+
+# Where the lab's start-up run differs from ExperimentConfig's defaults (the paper's §5 preset at
+# dt = 1e-4): nothing; the exact QP runs beside the chosen model as a reference.
+LAB_DEFAULTS: dict = {}
+LAB_DEFAULT_ALSO = "qp"
+
+
+class LabLoop(threading.Thread):
+    """Calls Lab.update() at lab.push_hz until stop() (daemon thread)."""
+
+    def __init__(self, lab: Lab):
+        super().__init__(name="tvqp-lab-loop", daemon=True)
+        self.lab = lab
+        self._stop_event = threading.Event()
+
+    @property
+    def loop_errors(self) -> list[str]:
+        return [e.summary for e in self.lab.log.entries if e.where == "loop"]
+
+    def run(self) -> None:
+        period = 1.0 / self.lab.push_hz
+        next_t = time.monotonic()
+        while not self._stop_event.is_set():
+            try:
+                self.lab.update()
+            except Exception as exc:  # noqa: BLE001 - the lab's outermost loop: logged with traceback, shown, goes on
+                self.lab._show_error("loop", exc)
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay < 0:
+                next_t = time.monotonic()
+                delay = 0.0
+            self._stop_event.wait(delay)
+
+    def stop(self) -> None:
+        self._stop_event.set()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Server flags plus one flag per ExperimentConfig field (generated from the dataclass)."""
+    ap = argparse.ArgumentParser(prog="python -m app", description="The TVQP browser lab (viser).",
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ap.add_argument("--host", default="127.0.0.1")
+    ap.add_argument("--port", type=int, default=8080)
+    ap.add_argument("--also", default=LAB_DEFAULT_ALSO,
+                    help="comma-separated models to run side by side ('' for none)")
+    ap.add_argument("--layout", default="row", choices=LAYOUTS, help="row: one arm per model; overlay: one base")
+    ap.add_argument("--lens", default="auto", choices=LENS_CHOICES, help="error lens gain k")
+    ap.add_argument("--speed", default="1×", choices=tuple(SPEEDS) + ("1x",), help="simulated seconds per wall second")
+    ap.add_argument("--no-loop", action="store_true", help="stop at the end instead of looping")
+    ap.add_argument("--paused", action="store_true", help="start paused")
+    ap.add_argument("--online", action="store_true",
+                    help="try robot_descriptions online first (default: offline sources, unless env "
+                         "TVQP_OFFLINE says otherwise)")
+    ap.add_argument("--offline", action="store_true", help="offline robot sources only")
+    add_config_flags(ap.add_argument_group("experiment (robots.control.ExperimentConfig)"),
+                     dataclasses.replace(ExperimentConfig(), **LAB_DEFAULTS), skip=("offline",))
+    return ap
+
+
+def make_lab(server: viser.ViserServer, args: argparse.Namespace, config: ExperimentConfig) -> Lab:
+    if args.offline:
+        offline: bool | None = True
+    elif args.online:
+        offline = False
+    else:  # respect TVQP_OFFLINE when set; otherwise offline-first (works with no network)
+        offline = None if os.environ.get("TVQP_OFFLINE") is not None else True
+    also = [m.strip() for m in args.also.split(",") if m.strip()]
+    bad = [m for m in [config.model, *also] if m not in LAB_MODELS]
+    if bad:
+        raise ValueError(f"model must be one of {', '.join(LAB_MODELS)}; got {bad}")
+    speed = "1×" if args.speed == "1x" else args.speed
+    return Lab(server, config, [config.model, *also], speed=speed, loop=not args.no_loop,
+               playing=not args.paused, offline=offline, layout=args.layout, lens=args.lens)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(stream=sys.stderr, level=logging.WARNING, format="%(asctime)s %(name)s: %(message)s")
+    try:
+        config = config_from_args(args, skip=("offline",)).validate()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
+    try:
+        lab = make_lab(server, args, config)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        server.stop()
+        return 2
+    loop = LabLoop(lab)
+    loop.start()
+    if threading.current_thread() is threading.main_thread():  # SIGTERM: the same clean stop
+        signal.signal(signal.SIGTERM, lambda *_: loop.stop())
+    print(f"TVQP lab serving at http://{args.host}:{server.get_port()}  (Ctrl+C to stop)", flush=True)
+    try:
+        while loop.is_alive():
+            loop.join(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        loop.stop()
+        loop.join(2.0)
+        server.stop()
+    return 0

@@ -1,0 +1,358 @@
+"""The lab's session: the runs, applying settings, pacing to real time, lock-step, single step, reset, rates.
+
+It imports no viser, so it runs (and is tested) without a browser, a server or a thread; the clock
+is injectable (``clock``, seconds, monotonic), and so is the robot loader.
+
+* Settings: ``source()`` returns the (ExperimentConfig, models) the controls describe. GUI
+  callbacks only call :meth:`mark_dirty` (or :meth:`post` a command); the loop thread calls
+  :meth:`advance`, which applies a change once the controls have been still for ``debounce`` s, so
+  slider spam collapses into one restart. A bad setting (ValueError from ExperimentConfig or
+  Experiment) keeps the previous run and sets ``warning``. Anything else is a bug: logged with its
+  traceback, the previous run kept.
+* Robots load in a background thread (``background_load``); the lock is never held across a load,
+  so the loop and the callbacks go on, and the new settings apply once the robot is there.
+* Pacing (choice): simulated seconds per wall second = ``speed``; the steps owed carry over from
+  frame to frame (no drift), the solver gets at most ``step_budget`` of each 1/frame_hz frame, and a
+  machine that cannot keep up shows a real-time factor < 1 (the debt is capped at 0.1 s).
+* Lock-step: every active run takes the same steps, so all share one simulated time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
+
+import solvers
+from robots.control import Experiment, ExperimentConfig
+from robots.loading import load_robot
+
+from .errors import ErrorLog
+from .history import History
+
+SPEEDS: dict[str, float] = {"0.01×": 0.01, "0.1×": 0.1, "0.25×": 0.25, "1×": 1.0, "4×": 4.0, "max": math.inf}
+EARLY_STEPS = 50  # record every step for the first steps (the t_c = 0.01 s transient)
+SAMPLES_PER_SECOND = 100  # history rows per simulated second after EARLY_STEPS
+NUMERICAL_ERRORS = (ArithmeticError, ValueError, np.linalg.LinAlgError, solvers.SolverError)
+
+
+def noise_bound(config: ExperimentConfig) -> float:
+    """Δ of the configured noise (solvers.make_noise(...).bound)."""
+    return float(solvers.make_noise(config.noise, config.noise_amplitude).bound)
+
+
+def consistency_warnings(config: ExperimentConfig) -> list[str]:
+    """Settings that run but are probably not what the user meant."""
+    out = []
+    if config.dt >= config.t_c:
+        out.append(f"dt = {config.dt:g} s ≥ t_c = {config.t_c:g} s: the predefined-time phase "
+                   "has no Euler step before t_c.")
+    elif config.t_c / config.dt < 5:
+        out.append(f"only {config.t_c / config.dt:.0f} Euler steps before t_c.")
+    delta = noise_bound(config)
+    if config.zeta is not None and delta > 0 and config.zeta <= delta:
+        out.append(f"ζ = {config.zeta:g} ≤ Δ = {delta:g}: the anti-noise models need ζ > Δ.")
+    return out
+
+
+class Run:
+    """One model's experiment in the lab."""
+
+    def __init__(self, experiment: Experiment):
+        self.exp = experiment
+        self.model = experiment.config.model
+        self.error = ""  # an exception raised while stepping (the run stops)
+        self.stopped_at: float | None = None  # simulated time at which it stopped
+
+    @property
+    def active(self) -> bool:
+        return self.exp.status == "running" and not self.error
+
+    @property
+    def status(self) -> str:
+        return "error" if self.error else self.exp.status
+
+    @property
+    def message(self) -> str:
+        return self.error or self.exp.message or ""
+
+    def reset(self) -> None:
+        self.exp.reset()
+        self.error = ""
+        self.stopped_at = None
+
+
+Source = Callable[[], tuple[ExperimentConfig, list[str]]]
+
+
+class Session:
+    """The runs of the lab and their pacing (see the module docstring)."""
+
+    def __init__(self, source: Source, *, clock: Callable[[], float] = time.monotonic,
+                 loader: Callable[[str], object] | None = None, offline: bool | None = True,
+                 speed: str = "1×", loop: bool = True, playing: bool = True, debounce: float = 0.25,
+                 frame_hz: float = 30.0, step_budget: float = 0.7, history_capacity: int = 20000,
+                 background_load: bool = True, log: ErrorLog | None = None):
+        if speed not in SPEEDS:
+            raise ValueError(f"speed must be one of {', '.join(SPEEDS)}; got {speed!r}")
+        self.source = source
+        self.clock = clock
+        self.loader = loader or (lambda name: load_robot(name, offline=offline))
+        self.speed, self.loop, self.playing = speed, loop, playing
+        self.debounce, self.frame_hz, self.step_budget = float(debounce), float(frame_hz), float(step_budget)
+        self.history_capacity = int(history_capacity)
+        self.background_load = background_load
+        self.log = log or ErrorLog()
+        self.lock = threading.RLock()  # held while stepping or swapping runs, never across a load
+        self.loop_hold = 2.0  # [s] of wall time the final state stays on screen before looping
+        self.runs: list[Run] = []
+        self.config: ExperimentConfig | None = None
+        self.robot = None
+        self.history = History([], capacity=2)
+        self.run_id = 0  # +1 at every (re)start, reset or loop
+        self.settings_id = 0  # +1 whenever new settings were applied
+        self.version = 0  # +1 at every change worth showing
+        self.frames = 0
+        self.total_steps = 0  # solver steps, summed over the runs
+        self.steps_rate = 0.0  # smoothed solver steps per wall second (all runs)
+        self.rtf = 0.0  # smoothed real-time factor
+        self.warning = ""  # why the last settings were not applied, or what looks suspicious
+        self.last_change: dict = {}
+        self._commands: deque[tuple[str, tuple]] = deque()
+        self._dirty_at: float | None = None
+        self._last: float | None = None
+        self._owed = 0.0
+        self._single = 0
+        self._stopped_at: float | None = None
+        self._sample_every = 1
+        self._robots: dict[str, object] = {}
+        self._loading: dict[str, threading.Thread] = {}
+        self._load_failed: dict[str, str] = {}
+
+    # ------------------------------------------------------------ called from any thread
+    def mark_dirty(self) -> None:
+        """A control changed: apply the settings once the controls have been still for `debounce` s."""
+        self._dirty_at = self.clock()
+
+    def post(self, command: str, *args) -> None:
+        """Queue a command (toggle_play, play, pause, reset, single_step, set_speed, set_loop)."""
+        if command not in ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop"):
+            raise ValueError(f"unknown lab command {command!r}")
+        self._commands.append((command, args))
+
+    @property
+    def pending(self) -> bool:
+        return self._dirty_at is not None
+
+    # ------------------------------------------------------------ commands (loop thread)
+    def toggle_play(self) -> None:
+        self.play() if not self.playing else self.pause()
+
+    def play(self) -> None:
+        self.playing, self._last = True, None
+        self.version += 1
+
+    def pause(self) -> None:
+        self.playing = False
+        self.version += 1
+
+    def set_speed(self, speed: str) -> None:
+        if speed not in SPEEDS:
+            raise ValueError(f"speed must be one of {', '.join(SPEEDS)}; got {speed!r}")
+        self.speed, self._owed = speed, 0.0
+
+    def set_loop(self, loop: bool) -> None:
+        self.loop = bool(loop)
+
+    def reset(self) -> None:
+        """Every run back to t = 0 (same settings)."""
+        with self.lock:
+            for r in self.runs:
+                r.reset()
+            self._restarted()
+
+    def single_step(self, n: int = 1) -> None:
+        """Pause and take n Euler steps (of every run) at the next frame."""
+        self.playing = False
+        self._single += int(n)
+
+    # ------------------------------------------------------------ settings
+    def _get_robot(self, name: str):
+        """The robot, or None while it loads in the background (RuntimeError if the load failed)."""
+        if name in self._robots:
+            return self._robots[name]
+        if not self.background_load:
+            self._robots[name] = self.loader(name)
+            return self._robots[name]
+        if name in self._load_failed:
+            raise RuntimeError(f"could not load robot {name!r}: {self._load_failed.pop(name)}")
+        if name not in self._loading:
+            th = threading.Thread(target=self._load, args=(name,), name=f"lab-load-{name}", daemon=True)
+            self._loading[name] = th
+            th.start()
+        return None
+
+    def _load(self, name: str) -> None:
+        try:
+            self._robots[name] = self.loader(name)
+        except Exception as exc:  # noqa: BLE001 - a background thread's outermost boundary: logged, shown
+            self._load_failed[name] = self.log.error("load", exc)
+        finally:
+            self._loading.pop(name, None)
+            self._dirty_at = -math.inf  # retry the apply at the next frame
+
+    def apply_settings(self, force: bool = False) -> bool:
+        """(Re)start the runs from ``source()``. A bad setting warns and keeps the previous runs."""
+        self._dirty_at = None
+        try:
+            cfg, models = self.source()
+            cfg = cfg.validate()
+            models = list(dict.fromkeys(models))
+            if not models:
+                raise ValueError("select at least one model")
+            if (self.runs and not force and cfg == self.config and models == self.models):
+                return True  # an echo of a programmatic control update: nothing changed
+            robot = self._get_robot(cfg.robot)
+            if robot is None:
+                self.warning = f"⏳ loading robot {cfg.robot}… (the previous run goes on)"
+                self.version += 1
+                return False
+            exps = [Experiment(dataclasses.replace(cfg, model=m), robot=robot) for m in models]
+        except (ValueError, RuntimeError) as exc:  # a bad setting, or a robot that cannot be loaded
+            self.warning = (f"⚠️ **Not applied** — {exc}. "
+                            + ("Keeping the previous run." if self.runs else "Paused."))
+            if not self.runs:
+                self.playing = False
+            self.version += 1
+            return False
+        with self.lock:
+            if self.config is not None:
+                self.last_change = {k: v for k, v in dataclasses.asdict(cfg).items()
+                                    if v != getattr(self.config, k)}
+                if models != self.models:
+                    self.last_change["models"] = models
+            self.warning = " ".join(f"⚠️ {n}" for n in consistency_warnings(cfg))
+            self.runs = [Run(e) for e in exps]
+            self.robot, self.config = robot, cfg
+            self.history = History(models, nq=len(robot.q_home), capacity=self.history_capacity)
+            self._sample_every = max(1, int(round(1.0 / (SAMPLES_PER_SECOND * cfg.dt))))
+            self.settings_id += 1
+            self._restarted()
+        return True
+
+    @property
+    def models(self) -> list[str]:
+        return [r.model for r in self.runs]
+
+    def _restarted(self) -> None:
+        self.run_id += 1
+        self.version += 1
+        self._stopped_at = None
+        self._owed = 0.0
+        self._last = None
+        self.history.clear()
+        self._record()
+
+    # ------------------------------------------------------------ stepping
+    @property
+    def sim_time(self) -> float:
+        """Simulated time: the furthest run (all active runs are in lock-step)."""
+        return max((r.exp.t for r in self.runs), default=0.0)
+
+    def _record(self) -> None:
+        """One history row: all runs at the same simulated time (NaN for a run that failed)."""
+        self.version += 1
+        if not self.runs or all(r.exp.k == 0 for r in self.runs):
+            return  # nothing to plot before the first step (ε is first evaluated by a step)
+        live = [r for r in self.runs if r.active]
+        ref = (live[0] if live else self.runs[0]).exp
+        nan3 = np.full(3, np.nan)
+        res, err, qs, ps = [], [], [], []
+        for run in self.runs:
+            e = run.exp
+            ok = not run.error and e.status in ("running", "done", "limit")
+            res.append(float(e.residual) if ok else np.nan)
+            err.append(float(np.linalg.norm(e.tracking_error)) if ok else np.nan)
+            qs.append(e.q)
+            ps.append(e.p if ok else nan3)
+        self.history.append(self.sim_time, ref.w, res, err, qs, ps)
+
+    def _step_all(self, n: int) -> int:
+        """Advance every active run by n steps (lock-step). Returns the most steps any run took."""
+        taken = 0
+        for run in self.runs:
+            if not run.active:
+                continue
+            try:
+                k = run.exp.step_many(n)
+            except NUMERICAL_ERRORS as exc:  # this model failed; the others go on
+                run.error = self.log.error("step", exc)
+                k = 0
+            except Exception as exc:  # a bug: stop this run, then let the loop boundary log it
+                run.error = f"{type(exc).__name__}: {exc}"
+                raise
+            finally:
+                if not run.active and run.stopped_at is None:
+                    run.stopped_at = run.exp.t
+            taken = max(taken, int(k))
+            self.total_steps += int(k)
+        return taken
+
+    def _step(self, wall_dt: float) -> None:
+        dt = self.config.dt
+        speed = SPEEDS[self.speed]
+        if self._single:
+            target, self._single = float(self._single), 0
+        elif math.isinf(speed):
+            target = math.inf
+        else:
+            self._owed = min(self._owed + speed * wall_dt / dt, speed * 0.1 / dt)
+            target = math.floor(self._owed + 1e-9)
+        t0 = self.clock()
+        budget = self.step_budget / self.frame_hz
+        done = 0
+        while done < target and any(r.active for r in self.runs):
+            k = max(r.exp.k for r in self.runs if r.active)
+            n = 1 if k < EARLY_STEPS else self._sample_every - (k % self._sample_every)
+            n = int(min(n, target - done))
+            taken = self._step_all(n)
+            self._record()
+            if taken == 0:
+                break
+            done += taken
+            if self.clock() - t0 > budget:
+                break
+        if not math.isinf(speed):
+            self._owed = max(0.0, self._owed - done)
+
+    def advance(self, now: float | None = None) -> None:
+        """One frame: run the queued commands, apply pending settings, step the runs (paced)."""
+        now = self.clock() if now is None else now
+        self.frames += 1
+        while self._commands:
+            name, args = self._commands.popleft()
+            getattr(self, name)(*args)
+        if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
+            self.apply_settings()
+        with self.lock:
+            wall_dt = 0.0 if self._last is None else min(now - self._last, 0.1)
+            self._last = now
+            if not self.runs or not (self.playing or self._single):
+                return
+            sim0, total0 = self.sim_time, self.total_steps
+            self._step(wall_dt if self.playing else 0.0)
+            if wall_dt > 0:
+                a = min(1.0, wall_dt)  # ~1 s exponential smoothing
+                self.steps_rate += a * ((self.total_steps - total0) / wall_dt - self.steps_rate)
+                self.rtf += a * ((self.sim_time - sim0) / wall_dt - self.rtf)
+            if not any(r.active for r in self.runs):  # all stopped: hold, then loop (if enabled)
+                self._stopped_at = now if self._stopped_at is None else self._stopped_at
+                if self.loop and now - self._stopped_at >= self.loop_hold:
+                    for r in self.runs:
+                        r.reset()
+                    self._restarted()

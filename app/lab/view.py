@@ -1,0 +1,353 @@
+"""The lab's page: the GUI, the scene, the plots and the readouts around a :class:`Session`.
+
+GUI callbacks only record what changed (``Session.mark_dirty`` / ``Session.post``, or a view flag);
+``Lab.update()`` (the loop thread, ``app.lab.server.LabLoop``) lets the session apply and step,
+then pushes one frame — scene, labels, plots, readouts — in one ``server.atomic()`` batch. A frame
+with nothing new is not sent. Plots are pushed at ``plot_hz`` and labels at ``label_hz`` (the scene
+at every frame).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+import viser
+
+import solvers
+from robots.control import ExperimentConfig
+
+from . import controls as C
+from . import export, readouts
+from . import layout as L
+from .errors import ErrorLog
+from .plots import JOINT_MODES, PLOT_POINTS, WINDOWS, Plots
+from .scenario import ScenarioMenu
+from .scene import TRAIL_SEGMENTS, LabScene, display_name, model_color
+from .session import SPEEDS, Session, noise_bound
+
+STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+REPLAY_DIR = STATIC_DIR / "replays"
+LAB_MODELS: tuple[str, ...] = tuple(solvers.MODELS)  # the registry's order
+
+
+def _zeta_rule(cfg: ExperimentConfig) -> float:
+    return solvers.ModelParams().zeta_factor * noise_bound(cfg)
+
+
+class Lab:
+    """The page around a session; ``update()`` advances the session and pushes one frame."""
+
+    def __init__(self, server: viser.ViserServer, config: ExperimentConfig | None = None,
+                 models: list[str] | None = None, *, speed: str = "1×", loop: bool = True, playing: bool = True,
+                 push_hz: float = 30.0, plot_hz: float = 10.0, label_hz: float = 5.0, step_budget: float = 0.7,
+                 debounce: float = 0.25, history_capacity: int = 20000, offline: bool | None = True,
+                 layout: str | None = None, lens: str = "auto", clock=time.monotonic,
+                 background_load: bool = True, loader=None):
+        self.server = server
+        self.base_config = self.cli_config = config or ExperimentConfig()
+        models = list(models or [self.base_config.model])
+        self.push_hz, self.plot_hz, self.label_hz = float(push_hz), float(plot_hz), float(label_hz)
+        self.log = ErrorLog()
+        self.specs = C.control_specs()
+        self.clients_seen = 0
+        self.pushes = 0
+        self.last_replay: Path | None = None
+        self._pushed_version = -1
+        self._settings_seen = -1
+        self._view_dirty = True
+        self._replay: export.Replay | None = None
+        self._replay_request: list = []
+        self._last_plot = self._last_label = -np.inf
+        self._errors_seen = 0
+        self._scene_key: tuple | None = None
+        self.scene = LabScene(server)
+        self._build_gui(self.base_config, models, speed, loop, layout or "row", lens)
+        self.plots = Plots(server)
+        self.plots.dock(server.gui)
+        self.session = Session(self._settings, clock=clock, offline=offline, speed=speed, loop=loop,
+                               playing=playing, debounce=debounce, frame_hz=push_hz, step_budget=step_budget,
+                               history_capacity=history_capacity, background_load=background_load,
+                               log=self.log, loader=loader)
+        self.session.background_load = False  # the first robot: nothing to keep going meanwhile
+        self.session.apply_settings(force=True)
+        self.session.background_load = background_load
+        server.on_client_connect(self._on_connect)
+        self.push(force=True)
+
+    # ------------------------------------------------------------------ GUI
+    def _build_gui(self, cfg: ExperimentConfig, models: list[str], speed: str, loop: bool, layout: str,
+                   lens: str) -> None:
+        gui = self.server.gui
+        gui.configure_theme(control_width="large", show_share_button=False)
+        gui.add_markdown("**TVQP lab** · RNN kinematic control (paper §5)")
+        self.md_status = gui.add_markdown("starting…")
+        self.md_warning = gui.add_markdown("")
+        self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": _zeta_rule})
+        with gui.add_folder("Run"):
+            self.btn_play = gui.add_button("Pause")
+            self.btn_reset = gui.add_button("Reset")
+            self.btn_step = gui.add_button("Single step")
+            self.btn_paper = gui.add_button("Paper preset (§5)", hint="every parameter back to its default")
+            self.cb_loop = gui.add_checkbox("Loop", loop)
+            self.dd_speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value=speed)
+            self.scenarios = ScenarioMenu(gui, self._on_scenario, lambda: self.controls.handles["robot"].value)
+        with gui.add_folder("Experiment"):
+            self.controls.build(C.EXPERIMENT_GROUP)
+            gui.add_markdown("Also run (same robot, path, noise):")
+            self.cb_models = {m: gui.add_checkbox(display_name(m), m in models[1:], hint=solvers.MODELS[m].source)
+                              for m in LAB_MODELS}
+        with gui.add_folder("View"):
+            self.dd_layout = gui.add_dropdown("Layout", L.LAYOUTS, initial_value=layout,
+                                              hint="row: each model its own arm; overlay: one base")
+            self.dd_lens = gui.add_dropdown("Error lens k", L.LENS_CHOICES, initial_value=lens,
+                                            hint="draws w + k(p − w) above each arm; auto: the largest "
+                                                 "error as ~20 % of the path's size")
+            self.dd_window = gui.add_dropdown("Plot window", WINDOWS, initial_value=WINDOWS[0])
+            self.dd_joints = gui.add_dropdown("Joint plot", JOINT_MODES, initial_value=JOINT_MODES[0])
+            self.dd_joint_model = gui.add_dropdown("Joints of", tuple(models), initial_value=models[0])
+        for group in C.groups(self.specs):
+            if group != C.EXPERIMENT_GROUP:
+                with gui.add_folder(group):
+                    self.controls.build(group)
+        with gui.add_folder("Readouts"):
+            self.tx_time = gui.add_text("Sim time [s]", "0", disabled=True)
+            self.tx_rate = gui.add_text("Solver steps/s", "0", disabled=True)
+            self.tx_rtf = gui.add_text("Real-time factor", "0", disabled=True)
+            self.md_runs = gui.add_markdown("")
+        with gui.add_folder("Export", expand_by_default=False):
+            for kind, text in (("csv", "Download data (CSV)"), ("npz", "Download data (NPZ)"),
+                               ("png", "Download figures (PNG)")):
+                gui.add_button(text).on_click(lambda e, kind=kind: self._download(e.client, kind))
+            self.btn_replay = gui.add_button("Record HTML replay (5 s)")
+        with gui.add_folder("Log", expand_by_default=False):
+            self.md_log = gui.add_markdown("no errors")
+        for cb in self.cb_models.values():
+            cb.on_update(lambda _e: self.mark_dirty())
+        for dd in (self.dd_layout, self.dd_lens, self.dd_window, self.dd_joints, self.dd_joint_model):
+            dd.on_update(lambda _e: self._touch_view())
+        self.dd_layout.on_update(lambda _e: setattr(self, "_layout_dirty", True))
+        self.btn_play.on_click(lambda _e: self.session.post("toggle_play"))
+        self.btn_reset.on_click(lambda _e: self.session.post("reset"))
+        self.btn_step.on_click(lambda _e: self.session.post("single_step"))
+        self.btn_paper.on_click(lambda _e: self.controls.set_values(C.paper_preset(self.specs)))
+        self.cb_loop.on_update(lambda _e: self.session.post("set_loop", bool(self.cb_loop.value)))
+        self.dd_speed.on_update(lambda _e: self.session.post("set_speed", self.dd_speed.value))
+        self.btn_replay.on_click(lambda e: self._replay_request.append(e.client))
+        self._layout_dirty = True
+
+    def _touch_view(self) -> None:
+        self._view_dirty = True
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        self.clients_seen += 1
+
+    def _on_scenario(self, values: dict | None) -> None:
+        """A scenario picked (values of ExperimentConfig fields), or "none" (None): back to the CLI's."""
+        base = self.cli_config if values is None else dataclasses.replace(self.cli_config, **values)
+        self.base_config = base
+        self.controls.set_values({s.name: getattr(base, s.name) for s in self.specs})
+
+    def mark_dirty(self) -> None:
+        session = getattr(self, "session", None)  # None while the GUI is being built
+        if session is not None:
+            session.mark_dirty()
+
+    # ------------------------------------------------------------------ settings
+    def _settings(self) -> tuple[ExperimentConfig, list[str]]:
+        """What the controls describe (called by the session when it applies)."""
+        cfg = self.controls.config(self.base_config)
+        first = cfg.model
+        return cfg, [first] + [m for m, cb in self.cb_models.items() if cb.value and m != first]
+
+    # convenience for tests and the CLI
+    @property
+    def runs(self):
+        return self.session.runs
+
+    @property
+    def config(self) -> ExperimentConfig:
+        return self.session.config
+
+    @property
+    def playing(self) -> bool:
+        return self.session.playing
+
+    @property
+    def sim_time(self) -> float:
+        return self.session.sim_time
+
+    @property
+    def run_id(self) -> int:
+        return self.session.run_id
+
+    @property
+    def warning(self) -> str:
+        return self.session.warning
+
+    def toggle_play(self) -> None:
+        self.session.post("toggle_play")
+
+    # ------------------------------------------------------------------ frames
+    def update(self, now: float | None = None) -> None:
+        """One frame: the session applies and steps, then the frame is pushed."""
+        now = self.session.clock() if now is None else now
+        self.session.advance(now)
+        self.push(now=now)
+        if self._replay_request and self._replay is None:
+            self._replay = export.Replay(self.server, int(5 * self.push_hz), self._replay_request.pop(0))
+            self.btn_replay.disabled = True
+        if self._replay is not None and self._replay.frame():
+            rec, self._replay = self._replay, None
+            self.btn_replay.disabled = False
+            try:
+                self.last_replay = rec.save(REPLAY_DIR, self.session.run_id)
+            except OSError as exc:
+                self._show_error("replay", exc)
+
+    def _rebuild(self) -> None:
+        s = self.session
+        self._settings_seen = s.settings_id
+        exp0 = s.runs[0].exp
+        self.scene.rebuild(s.robot, s.models)
+        self.scene.set_path(exp0.path.points(400), s.robot)
+        if tuple(self.dd_joint_model.options) != tuple(s.models):
+            self.dd_joint_model.options = tuple(s.models)
+        self.controls.show_auto(s.config)
+        key = (s.robot.name, tuple(s.models))
+        if key != self._scene_key:  # a new set of arms: place them and frame the camera
+            self._scene_key = key
+            self._layout_dirty = True
+
+    def _place(self) -> None:
+        self._layout_dirty = False
+        self.scene.place(self.dd_layout.value)
+        self.scene.frame_camera()
+
+    def push(self, force: bool = False, now: float | None = None) -> None:
+        """Send one frame if anything changed since the last one."""
+        s = self.session
+        now = s.clock() if now is None else now
+        if not s.runs:
+            return
+        with s.lock:
+            fresh = s.settings_id != self._settings_seen
+            if not (force or fresh or self._layout_dirty or self._view_dirty or s.version != self._pushed_version
+                    or self.log.count != self._errors_seen):
+                return
+            self._pushed_version = s.version
+            with self.server.atomic():
+                if fresh:
+                    self._rebuild()
+                self._push_scene(now, force or fresh or self._view_dirty)
+                if self._layout_dirty:  # after the labels: the camera frames them too
+                    self._place()
+                if force or fresh or self._view_dirty or now - self._last_plot >= 1.0 / self.plot_hz:
+                    self._last_plot = now
+                    self._push_plots()
+                self._push_readouts()
+            self._view_dirty = False
+        self.pushes += 1
+
+    def _trail_window(self) -> dict:
+        s = self.session
+        period = s.runs[0].exp.period
+        return s.history.view(TRAIL_SEGMENTS, t_from=s.sim_time - period)
+
+    def lens_gain(self, view: dict | None = None, j: int | None = None) -> float | None:
+        """k of arm j's lens (j None: one k for every arm, from the largest error of all)."""
+        view = self._trail_window() if view is None else view
+        err = view["error"] if j is None else view["error"][:, j]
+        big = float(np.nanmax(err)) if np.isfinite(err).any() else float("nan")
+        size = self.scene.arms[0].lens.path_size if self.scene.arms and self.scene.arms[0].lens else 0.1
+        return L.lens_gain(self.dd_lens.value, big, size)
+
+    def _push_scene(self, now: float, labels_now: bool) -> None:
+        s = self.session
+        view = self._trail_window()
+        overlay = self.dd_layout.value == "overlay"
+        shared = self.lens_gain(view)
+        labels = labels_now or now - self._last_label >= 1.0 / self.label_hz
+        if labels:
+            self._last_label = now
+        for j, (arm, run) in enumerate(zip(self.scene.arms, s.runs, strict=True)):
+            k = shared if overlay else self.lens_gain(view, j)
+            arm.set_grey(not run.active)
+            arm.show(run.exp.q, run.exp.w, view["p"][:, j], view["w"], k, readouts.in_band(run.exp))
+            if labels and (j == 0 or not overlay):
+                arm.set_label(readouts.label_lines(s.runs if overlay else [run], k))
+
+    def _push_plots(self) -> None:
+        s = self.session
+        t_from = s.sim_time - 2.0 if self.dd_window.value == WINDOWS[1] else None
+        view = s.history.view(PLOT_POINTS, t_from=t_from)
+        models = s.models
+        jm = self.dd_joint_model.value if self.dd_joint_model.value in models else models[0]
+        ji = models.index(jm)
+        joints = {"index": ji, "model": display_name(jm), "mode": self.dd_joints.value,
+                  **readouts.joint_bounds(s.runs[ji].exp)}
+        self.plots.update(view, [display_name(m) for m in models],
+                          ["#{:02x}{:02x}{:02x}".format(*model_color(m)) for m in models], s.config.t_c, joints)
+
+    def _push_readouts(self) -> None:
+        s = self.session
+        c = s.config
+        status = (f"**Run #{s.run_id}** · {s.robot.name} ({s.robot.source}) · {c.path} · "
+                  f"models: {', '.join(s.models)}  \n" + C.status_line(c, self.specs))
+        if status != self.md_status.content:
+            self.md_status.content = status
+        warning = s.warning
+        if self.log.count:
+            warning = (warning + "  \n" if warning else "") + f"⚠️ error (see Log): {self.log.summaries(1)[0]}"
+            if self.log.count != self._errors_seen:
+                self.md_log.content = "\n\n".join(self.log.summaries(5))
+        self._errors_seen = self.log.count
+        if warning != self.md_warning.content:
+            self.md_warning.content = warning
+        label = "Pause" if s.playing else "Play"
+        if self.btn_play.label != label:
+            self.btn_play.label = label
+        self.tx_time.value = f"{s.sim_time:.3f} / {c.duration:g}"
+        self.tx_rate.value = f"{s.steps_rate:,.0f}"
+        self.tx_rtf.value = f"{s.rtf:.3f}" + ("" if s.playing else " (paused)")
+        table = readouts.runs_table(s.runs)
+        if table != self.md_runs.content:
+            self.md_runs.content = table
+
+    # ------------------------------------------------------------------ exports
+    def _meta(self) -> dict:
+        s = self.session
+        return {"run": s.run_id, "robot_source": s.robot.source, "models": s.models,
+                "config": dataclasses.asdict(s.config)}
+
+    def export(self, kind: str) -> tuple[str, bytes]:
+        """(filename, content) of the run's data ("csv", "npz") or figures ("png")."""
+        if kind not in ("csv", "npz", "png"):
+            raise ValueError(f"export kind must be one of csv, npz, png; got {kind!r}")
+        s = self.session
+        with s.lock:  # a short hold: copy, then format outside the lock
+            hist, meta, models = s.history.copy(), self._meta(), s.models
+        stem = f"tvqp-{meta['config']['robot']}-{meta['config']['path']}-run{meta['run']}"
+        if kind == "csv":
+            return stem + ".csv", export.to_csv(hist, meta)
+        if kind == "npz":
+            return stem + ".npz", export.to_npz(hist, meta)
+        return stem + ".png", export.figure_png(hist, {m: model_color(m) for m in models},
+                                                {m: display_name(m) for m in models}, str(meta))
+
+    def _download(self, client, kind: str) -> None:
+        try:
+            name, content = self.export(kind)
+            if client is not None:
+                client.send_file_download(name, content)
+        except Exception as exc:  # noqa: BLE001 - a GUI callback's outermost boundary: logged with traceback, shown
+            self._show_error("export", exc)
+
+    def start_replay(self, client=None) -> None:
+        self._replay_request.append(client)
+
+    def _show_error(self, where: str, exc: BaseException) -> None:
+        self.log.error(where, exc)
+        self._view_dirty = True
