@@ -13,14 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import time
 
 
 def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    from tests.conftest import free_port as port
+
+    return port()
 
 
 def cpu_seconds() -> float:
@@ -34,7 +33,7 @@ def cpu_seconds() -> float:
         return t.user + t.system
 
 
-def measure(models: list[str], seconds: float, speed: str) -> dict:
+def measure(models: list[str], seconds: float, speed: str, layout: str = "row") -> dict:
     import viser
 
     from app.lab import LAB_DEFAULTS, Lab, LabLoop
@@ -45,14 +44,14 @@ def measure(models: list[str], seconds: float, speed: str) -> dict:
         # a long duration: no run ends (or loops) inside the measured window
         # the lab's start-up settings (ExperimentConfig's defaults plus LAB_DEFAULTS)
         config = ExperimentConfig(model=models[0], duration=1000.0, **LAB_DEFAULTS)
-        lab = Lab(server, config, models, speed=speed)
+        lab = Lab(server, config, models, speed=speed, layout=layout, lens="auto")
         loop = LabLoop(lab)
         loop.start()
         time.sleep(1.0)  # warm-up (numba caches, first frames)
-        p0, f0, s0, c0, w0 = lab.pushes, lab.frames, lab.total_steps, cpu_seconds(), time.perf_counter()
+        p0, f0, s0, c0, w0 = lab.pushes, lab.session.frames, lab.session.total_steps, cpu_seconds(), time.perf_counter()
         sim0, restarts0 = lab.sim_time, lab.run_id
         time.sleep(seconds)
-        p1, f1, s1, c1, w1 = lab.pushes, lab.frames, lab.total_steps, cpu_seconds(), time.perf_counter()
+        p1, f1, s1, c1, w1 = lab.pushes, lab.session.frames, lab.session.total_steps, cpu_seconds(), time.perf_counter()
         sim1, restarts1 = lab.sim_time, lab.run_id
         loop.stop()
         loop.join(2.0)
@@ -60,7 +59,7 @@ def measure(models: list[str], seconds: float, speed: str) -> dict:
         server.stop()
     wall = w1 - w0
     return {
-        "models": models, "speed": speed, "seconds": round(wall, 2),
+        "models": models, "speed": speed, "layout": layout, "seconds": round(wall, 2),
         "push_hz": round((p1 - p0) / wall, 1), "frames_hz": round((f1 - f0) / wall, 1),
         "solver_steps_per_s": round((s1 - s0) / wall),
         "real_time_factor": round((sim1 - sim0) / wall, 3) if restarts1 == restarts0 else None,
@@ -75,11 +74,12 @@ def main() -> None:
     ap.add_argument("--models", default="qp;sptc-an-foznn,qp;sptc-an-foznn,sptc-nt-znn,ptc-foznn,qp",
                     help="';'-separated configurations, each a ','-separated model list")
     ap.add_argument("--speeds", default="1×,max")
+    ap.add_argument("--layout", default="row", choices=("row", "overlay"))
     args = ap.parse_args()
     results = []
     for conf in args.models.split(";"):
         for speed in args.speeds.split(","):
-            r = measure([m for m in conf.split(",") if m], args.seconds, speed)
+            r = measure([m for m in conf.split(",") if m], args.seconds, speed, args.layout)
             results.append(r)
             rtf = "n/a (restarted)" if r["real_time_factor"] is None else f"{r['real_time_factor']:.3f}"
             print(f"models={','.join(r['models']):28s} speed={speed:4s}  push {r['push_hz']:5.1f} Hz  "

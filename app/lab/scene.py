@@ -48,7 +48,8 @@ def polyline(points: np.ndarray, n: int = TRAIL_SEGMENTS, closed: bool = False) 
 
 
 class ArmView:
-    """Scene nodes of one run (all under the root frame ``/arms/a{index}``)."""
+    """Scene nodes of one run (under the root frame ``/arms/a{index}``; the link meshes are
+    instanced across arms by :class:`LabScene`)."""
 
     def __init__(self, server: viser.ViserServer, robot, model: str, index: int):
         sc = server.scene
@@ -56,9 +57,10 @@ class ArmView:
         self.data = robot.model.createData()
         r = f"/arms/a{index}"
         self.root = sc.add_frame(r, show_axes=False)
-        self.links = [(lm.frame_id, sc.add_mesh_simple(f"{r}/links/{lm.link}", lm.vertices, lm.faces,
-                                                       color=(200, 200, 200)))
-                      for lm in link_meshes(robot)]
+        self.frame_ids = [lm.frame_id for lm in link_meshes(robot)]
+        self.link_pos = np.zeros((len(self.frame_ids), 3))  # link poses in the arm's base frame
+        self.link_wxyz = np.tile([1.0, 0.0, 0.0, 0.0], (len(self.frame_ids), 1))
+        self.mesh_color = (200, 200, 200)
         self.base = sc.add_cylinder(f"{r}/base", radius=0.16, height=0.01, color=GREY, position=(0, 0, 0.005),
                                     cast_shadow=False)
         self.path = sc.add_line_segments(f"{r}/path", polyline(np.zeros((1, 3))), colors=PATH_COLOR,
@@ -102,8 +104,7 @@ class ArmView:
             return
         self.grey = grey
         color = GREY if grey else model_color(self.model)
-        for _, mesh in self.links:
-            mesh.color = _tint(color, 0.15 if grey else 0.45)
+        self.mesh_color = _tint(color, 0.15 if grey else 0.45)
         self.base.color = color
         self.ee.color = color
         self.lens_dot.color = color
@@ -125,8 +126,6 @@ class ArmView:
         """Put the arm on its base; a ghost (overlay, not the first arm) is drawn as a skeleton."""
         self.root.position = tuple(float(x) for x in base)
         self.ghost = ghost
-        for _, mesh in self.links:
-            mesh.visible = not ghost
         self.skeleton.visible = ghost
         for h in (self.base, self.path, self.target, self.lens_ref, self.lens_frame, self.label):
             h.visible = not ghost
@@ -136,11 +135,11 @@ class ArmView:
         model, data = self.robot.model, self.data
         if np.all(np.isfinite(q)):
             pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
-            for fid, mesh in self.links:
+            for i, fid in enumerate(self.frame_ids):
                 m = data.oMf[fid]
                 x, y, z, qw = pin.Quaternion(m.rotation).coeffs()
-                mesh.position = tuple(float(v) for v in m.translation)
-                mesh.wxyz = (float(qw), float(x), float(y), float(z))
+                self.link_pos[i] = m.translation
+                self.link_wxyz[i] = (qw, x, y, z)
             joints = np.array([data.oMi[j].translation for j in range(1, model.njoints)])
             if self.ghost:
                 self.skeleton.points = polyline(np.vstack([joints, data.oMf[self.robot.ee_frame_id].translation]),
@@ -196,6 +195,8 @@ class LabScene:
         self.layout = "row"
         self.bases = np.zeros((0, 3))
         server.scene.set_up_direction("+z")
+        self.meshes: list = []
+        self._mesh_colors = None
         self.grid = server.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
                                           plane="xy")
         self.spacing = 1.0
@@ -218,6 +219,35 @@ class LabScene:
             a.remove()
         self.arms = arms
         self.spacing = L.arm_reach(robot)
+        self._build_meshes(robot)
+
+    def _build_meshes(self, robot) -> None:
+        """One batched (instanced) mesh per link, one instance per arm: two messages per link per frame."""
+        for h in self.meshes:
+            h.remove()
+        n = len(self.arms)
+        self.meshes = [self.server.scene.add_batched_meshes_simple(
+            f"/links/{lm.link}", lm.vertices, lm.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
+            batched_positions=np.zeros((n, 3)), batched_colors=np.full((n, 3), 200, np.uint8), lod="off")
+            for lm in link_meshes(robot)]
+        self._mesh_colors = None
+
+    def show_meshes(self) -> None:
+        """Pose every arm's links (after ArmView.show) and colour them; overlay ghosts get scale 0."""
+        if not self.arms:
+            return
+        bases = self.bases if len(self.bases) == len(self.arms) else np.zeros((len(self.arms), 3))
+        for i, h in enumerate(self.meshes):
+            h.batched_positions = np.array([a.link_pos[i] for a in self.arms]) + bases
+            h.batched_wxyzs = np.array([a.link_wxyz[i] for a in self.arms])
+        colors = np.array([a.mesh_color for a in self.arms], dtype=np.uint8)
+        scales = np.array([0.0 if a.ghost else 1.0 for a in self.arms])
+        key = (colors.tobytes(), scales.tobytes())
+        if key != self._mesh_colors:
+            self._mesh_colors = key
+            for h in self.meshes:
+                h.batched_colors = colors
+                h.batched_scales = scales
 
     def set_path(self, points: np.ndarray, robot) -> None:
         """Every arm's path copy and lens inset (above the arm, in front of its top)."""

@@ -306,7 +306,8 @@ class Session:
     def _step(self, wall_dt: float) -> None:
         dt = self.config.dt
         speed = SPEEDS[self.speed]
-        if self._single:
+        single = bool(self._single)
+        if single:
             target, self._single = float(self._single), 0
         elif math.isinf(speed):
             target = math.inf
@@ -327,7 +328,9 @@ class Session:
             done += taken
             if self.clock() - t0 > budget:
                 break
-        if not math.isinf(speed):
+        if single:  # steps the frame budget did not cover are taken at the next frame
+            self._single += int(target - done) if any(r.active for r in self.runs) else 0
+        elif not math.isinf(speed):
             self._owed = max(0.0, self._owed - done)
 
     def advance(self, now: float | None = None) -> None:

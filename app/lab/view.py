@@ -221,11 +221,6 @@ class Lab:
             self._scene_key = key
             self._layout_dirty = True
 
-    def _place(self) -> None:
-        self._layout_dirty = False
-        self.scene.place(self.dd_layout.value)
-        self.scene.frame_camera()
-
     def push(self, force: bool = False, now: float | None = None) -> None:
         """Send one frame if anything changed since the last one."""
         s = self.session
@@ -241,9 +236,13 @@ class Lab:
             with self.server.atomic():
                 if fresh:
                     self._rebuild()
+                placed = self._layout_dirty
+                if placed:
+                    self._layout_dirty = False
+                    self.scene.place(self.dd_layout.value)
                 self._push_scene(now, force or fresh or self._view_dirty)
-                if self._layout_dirty:  # after the labels: the camera frames them too
-                    self._place()
+                if placed:  # after the labels: the camera frames them too
+                    self.scene.frame_camera()
                 if force or fresh or self._view_dirty or now - self._last_plot >= 1.0 / self.plot_hz:
                     self._last_plot = now
                     self._push_plots()
@@ -278,6 +277,7 @@ class Lab:
             arm.show(run.exp.q, run.exp.w, view["p"][:, j], view["w"], k, readouts.in_band(run.exp))
             if labels and (j == 0 or not overlay):
                 arm.set_label(readouts.label_lines(s.runs if overlay else [run], k))
+        self.scene.show_meshes()
 
     def _push_plots(self) -> None:
         s = self.session

@@ -1,0 +1,98 @@
+"""The lab's controls are generated from ExperimentConfig field metadata (no list of fields in app/)."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import types
+
+import pytest
+
+from app.lab import controls as C
+from robots.control import ExperimentConfig, _f
+
+
+def test_every_lab_field_has_a_control_with_its_metadata():
+    specs = {s.name: s for s in C.control_specs()}
+    lab_fields = {f.name for f in dataclasses.fields(ExperimentConfig) if f.metadata.get("lab")}
+    assert set(specs) == lab_fields and {"robot", "model", "alpha", "dt", "zeta"} <= lab_fields
+    assert specs["robot"].kind == "dropdown" and specs["robot"].group == C.EXPERIMENT_GROUP
+    assert specs["alpha"].kind == "slider" and (specs["alpha"].lo, specs["alpha"].hi) == (0.05, 1.0)
+    assert specs["seed"].integer and specs["euler_clamp"].kind == "checkbox"
+    assert specs["euler_clamp"].label.endswith("(ours)")  # ours=True: NOT in the paper
+    assert specs["zeta"].optional and specs["zeta"].none_text == "the rule ζ = 5Δ"
+
+
+def test_a_new_field_gets_a_control_with_no_lab_change():
+    @dataclasses.dataclass
+    class WithTask(ExperimentConfig):
+        task_weight: float = _f(0.5, "weight of the soft task", label="task weight", lo=0.0, hi=1.0, step=0.1,
+                                lab=True, ours=True, group="Task")
+        guard: bool = _f(False, "command guard", label="guard", lab=True, ours=True, group="Task")
+
+    specs = {s.name: s for s in C.control_specs(WithTask)}
+    assert specs["task_weight"].kind == "slider" and specs["task_weight"].label == "task weight (ours)"
+    assert specs["guard"].kind == "checkbox" and "Task" in C.groups(list(specs.values()))
+    # ... and in the paper preset and the status line (an "ours" field away from its default is flagged)
+    preset = C.paper_preset(list(specs.values()))
+    assert preset["task_weight"] == 0.5 and preset["guard"] is False and "robot" not in preset
+    cfg = WithTask(guard=True)
+    line = C.status_line(cfg, list(specs.values()))
+    assert "guard=on (ours, not the paper)" in line and "task weight" not in line
+    assert "literal (paper)" in C.status_line(WithTask(), list(specs.values()))
+
+
+def test_widgets_round_trip_the_config():
+    viser = pytest.importorskip("viser")
+    from tests.conftest import free_port
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        changed = []
+        specs = C.control_specs()
+        ctl = C.Controls(server.gui, specs, ExperimentConfig(zeta=None), lambda: changed.append(1),
+                         auto_values={"zeta": lambda c: 10.0})
+        for g in C.groups(specs):
+            ctl.build(g)
+        assert ctl.config(ExperimentConfig()) == ExperimentConfig()
+        assert ctl.handles["zeta"].disabled and ctl.handles["zeta"].value == 10.0  # shows what None means
+        ctl.set_values({"alpha": 0.25, "zeta": 3.0, "seed": 4, "noise": "white", "euler_clamp": True})
+        cfg = ctl.config(ExperimentConfig())
+        assert (cfg.alpha, cfg.zeta, cfg.seed, cfg.noise, cfg.euler_clamp) == (0.25, 3.0, 4, "white", True)
+        assert changed and not ctl.handles["zeta"].disabled
+        ctl.set_values(C.paper_preset(specs))
+        assert ctl.config(ExperimentConfig()) == ExperimentConfig()
+    finally:
+        server.stop()
+
+
+def test_scenario_menu_uses_robots_scenarios_when_present(monkeypatch):
+    viser = pytest.importorskip("viser")
+    from app.lab.scenario import ScenarioMenu, load_scenarios
+    from tests.conftest import free_port
+
+    Scenario = types.SimpleNamespace
+    fake = types.ModuleType("robots.scenarios")
+    fake.SCENARIOS = {"fast-heart": Scenario(name="fast-heart", summary="a faster heart",
+                                             values={"duration": 4.0, "path": "heart"}, robots=("rizon4",))}
+    monkeypatch.setitem(sys.modules, "robots.scenarios", fake)
+    assert list(load_scenarios()) == ["fast-heart"]
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        picked = []
+        menu = ScenarioMenu(server.gui, picked.append, lambda: "panda")
+        assert menu.dropdown.visible and menu.dropdown.options == ("none", "fast-heart")
+        menu.pick("fast-heart")  # made for the rizon4 only: the robot switches with it
+        assert picked[-1] == {"duration": 4.0, "path": "heart", "robot": "rizon4"}
+        menu.pick("none")
+        assert picked[-1] is None
+        monkeypatch.delitem(sys.modules, "robots.scenarios")
+        monkeypatch.setattr("importlib.import_module", _missing)
+        hidden = ScenarioMenu(server.gui, picked.append)
+        assert not hidden.dropdown.visible
+    finally:
+        server.stop()
+
+
+def _missing(name, *a):
+    raise ModuleNotFoundError(f"No module named {name!r}", name=name)
