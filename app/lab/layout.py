@@ -25,7 +25,7 @@ LAYOUTS = ("row", "overlay")
 LENS_CHOICES = ("auto", "1", "10", "100", "1000", "off")
 LENS_FRACTION = 0.2  # auto: the largest error drawn as 20 % of the path's size
 LENS_WIDTH = 0.45  # the inset's width as a fraction of the spacing
-CAMERA_DIRECTION = np.array([1.0, -0.15, 0.45])  # from the scene towards the camera: front, right, above
+CAMERA_DIRECTION = np.array([1.0, -0.15, 0.38])  # from the scene towards the camera: front, right, above
 FOV_Y = math.radians(45.0)  # the lab sets the camera's vertical field of view to this
 
 

@@ -23,7 +23,7 @@ BAND_COLOR = (255, 170, 0)  # amber: a joint inside its eq. (27) band
 GREY = (150, 150, 150)
 FRAME_COLOR = (170, 170, 180)
 TRAIL_SEGMENTS = 300
-LABEL_WIDTH = 0.8  # of the spacing
+LABEL_WIDTH = 0.9  # of the spacing
 LENS_PATH_COLOR = (150, 170, 225)
 FACE_CAMERA = (0.5, 0.5, 0.5, 0.5)  # image plane: local x → world y, local y → world z (faces +x)
 
