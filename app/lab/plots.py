@@ -51,7 +51,7 @@ def _length(x: float) -> str:
 
 def symlog_ticks(max_abs: float) -> tuple[tuple[float, ...], tuple[str, ...], tuple[float, float]]:
     top = max(-5, min(0, math.ceil(math.log10(max(max_abs, 1e-6)))))  # 10 µm … 1 m
-    mags = [10.0 ** d for d in range(-6, top + 1)]
+    mags = [10.0 ** d for d in range(-5, top + 1)]  # from 10 µm: ±1 µm would crowd 0
     splits = [0.0] + [float(symlog(np.array(m))) for m in mags]
     labels = ["0"] + [_length(m) for m in mags]
     splits = [-s for s in splits[:0:-1]] + splits
@@ -171,8 +171,8 @@ class Plots:
             ys.append(np.interp(q[:, i], knots_x, knots_y, left=np.nan, right=np.nan))
         const = [np.full(len(t), v) for v in (1.0, k2, -k1, -1.0)]
         n0 = nq + 1  # index of the first constant series (0 is t)
-        series += [_line("q± limits", "#555555", width=1.2), _line("ξ₂ band", "#ffaa00", (5.0, 3.0), 1.2),
-                   _line("ξ₁ band", "#ffaa00", (5.0, 3.0), 1.2), _line("", "#555555", width=1.2)]
+        series += [_line("q⁺ limit", "#555555", width=1.2), _line("ξ₂ band", "#ffaa00", (5.0, 3.0), 1.2),
+                   _line("ξ₁ band", "#ffaa00", (5.0, 3.0), 1.2), _line("q⁻ limit", "#555555", width=1.2)]
         bands = (up.Band(series=(n0, n0 + 1), fill="rgba(255,170,0,0.15)"),
                  up.Band(series=(n0 + 2, n0 + 3), fill="rgba(255,170,0,0.15)"))
         ticks = ((-1.0, -k1, 0.0, k2, 1.0), ("q⁻", "ξ₁", "0", "ξ₂", "q⁺"), (-1.08, 1.08))
