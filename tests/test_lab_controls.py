@@ -96,3 +96,28 @@ def test_scenario_menu_uses_robots_scenarios_when_present(monkeypatch):
 
 def _missing(name, *a):
     raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+
+def test_a_broken_scenarios_module_hides_the_dropdown_and_is_logged(monkeypatch, caplog):
+    from app.lab.scenario import load_scenarios
+
+    def broken(name, *a):
+        raise ImportError("cannot import name 'TASKS' from 'robots.kinematic_qp'")
+
+    monkeypatch.delitem(sys.modules, "robots.scenarios", raising=False)
+    monkeypatch.setattr("importlib.import_module", broken)
+    with caplog.at_level("ERROR", logger="app.lab"):
+        assert load_scenarios() == {}
+    assert "robots.scenarios cannot be imported" in caplog.text and "TASKS" in caplog.text
+
+
+def test_in_band_reads_the_experiment_or_the_eq27_bounds():
+    import numpy as np
+
+    from app.lab.readouts import in_band
+
+    kqp = types.SimpleNamespace(xi1=np.array([-1.0, -1.0]), xi2=np.array([1.0, 1.0]))
+    exp = types.SimpleNamespace(q=np.array([0.0, 1.5]), kqp=kqp)
+    assert list(in_band(exp)) == [False, True]  # from ξ₁, ξ₂ (before Experiment.in_band exists)
+    exp.in_band = lambda: np.array([True, False])  # robots' Experiment.in_band() (a method)
+    assert list(in_band(exp)) == [True, False]

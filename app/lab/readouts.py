@@ -101,6 +101,8 @@ def runs_table(runs: list) -> str:
 def in_band(exp) -> np.ndarray | None:
     """Joints inside their eq. (27) band: ``Experiment.in_band`` when it exists, else from ξ₁, ξ₂."""
     band = getattr(exp, "in_band", None)
+    if callable(band):  # a method (robots' Experiment.in_band()) or a property
+        band = band()
     if band is not None:
         return np.asarray(band, dtype=bool)
     kqp = getattr(exp, "kqp", None)

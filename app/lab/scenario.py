@@ -2,7 +2,8 @@
 
 ``robots.scenarios`` provides ``SCENARIOS: dict[str, Scenario]`` with ``Scenario(name, summary,
 values, robots)`` (``values``: ExperimentConfig field → value; ``robots``: the robots it is made
-for). It is imported lazily; without it the dropdown is hidden. Picking a scenario calls
+for). It is imported lazily; without it (or if it fails to import: logged) the dropdown is hidden.
+Picking a scenario calls
 ``on_pick(values)`` with the scenario's values (and its first robot if the current one is not among
 its robots); "none" calls ``on_pick(None)``.
 """
@@ -12,6 +13,8 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 
+from .errors import LOGGER
+
 NONE = "none"
 
 
@@ -20,8 +23,12 @@ def load_scenarios() -> dict:
     try:
         module = importlib.import_module("robots.scenarios")
     except ModuleNotFoundError as exc:
-        if exc.name not in ("robots.scenarios", "robots"):
-            raise  # the module exists but one of its imports is missing: a real error
+        if exc.name in ("robots.scenarios", "robots"):
+            return {}  # not there (yet): no dropdown
+        LOGGER.error("robots.scenarios cannot be imported; no scenario dropdown", exc_info=exc)
+        return {}
+    except ImportError as exc:  # the module is there but broken: say so, and the lab still starts
+        LOGGER.error("robots.scenarios cannot be imported; no scenario dropdown", exc_info=exc)
         return {}
     return dict(getattr(module, "SCENARIOS", {}))
 
