@@ -85,7 +85,7 @@ class ExperimentConfig:
                            "midpoint = always the range's midpoint", LIMIT_CENTERS)
     joint_limits: str = _f("robot", "joint limits: the robot's own, or paper = §5.1's list", JOINT_LIMIT_PRESETS)
     heart_scale: float = _f(0.025, "heart scale a of eq. (28) [m] (paper silent; we use 0.025)")
-    kp: float = _f(0.0, "position feedback b = ẇ + kp(w − f(q)) [1/s] (extension; 0 = paper)")
+    kp: float = _f(0.0, "position feedback b = ẇ + kp(w − f(q)) [1/s] (0 = paper)", label="k_p", lab=True, ours=True)
     singular_threshold: float = _f(1e-3, "stop as singular when σ_min(J) falls below this [m/rad]")
     abort_error: float = _f(0.05, "stop as diverged when the tracking error exceeds this [m]")
     limit_tolerance: float = _f(1e-9, "a joint beyond its limit by more than this [rad] counts as a violation")
