@@ -23,6 +23,22 @@ def _none_or(conv):
     return parse
 
 
+def _bool(text: str) -> bool:
+    t = text.strip().lower()
+    if t in ("1", "true", "yes", "on"):
+        return True
+    if t in ("0", "false", "no", "off"):
+        return False
+    raise ValueError(f"expected true or false, got {text!r}")
+
+
+def value_parser(f):
+    """The str → value conversion of an ExperimentConfig field (the flags' ``type=``; bools too)."""
+    typ = str(f.type).replace(" ", "")
+    conv = {"bool": _bool, "str": str, "float": float, "int": int}[typ.split("|")[0]]
+    return _none_or(conv) if "None" in typ else conv
+
+
 def add_config_flags(group, defaults: ExperimentConfig | None = None, skip: tuple[str, ...] = ()) -> None:
     """Add one flag per ExperimentConfig field (except ``skip``) to an argparse parser or group."""
     defaults = ExperimentConfig() if defaults is None else defaults
@@ -37,9 +53,7 @@ def add_config_flags(group, defaults: ExperimentConfig | None = None, skip: tupl
         if typ.startswith("bool"):
             group.add_argument(*names, action=argparse.BooleanOptionalAction, **kw)
             continue
-        conv = {"str": str, "float": float, "int": int}[typ.split("|")[0]]
-        if "None" in typ:
-            conv = _none_or(conv)
+        conv = value_parser(f)
         if "choices" in f.metadata:
             kw["choices"] = f.metadata["choices"]
         group.add_argument(*names, type=conv, metavar=f.name.upper() if "choices" not in kw else None, **kw)

@@ -1,0 +1,199 @@
+"""The sweep's engine: one ``dask.distributed`` future per configuration.
+
+* Default: an embedded ``LocalCluster`` on this machine (``--workers N``, default the number of
+  cores), one process per worker with one thread, BLAS / OpenMP / numba single-threaded in the
+  workers (``NUMBA_NUM_THREADS=OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=MKL_NUM_THREADS=1``, set before
+  the worker processes start), no dashboard unless asked for.
+* Cluster: ``--scheduler tcp://HOST:PORT`` (or env ``DASK_SCHEDULER_ADDRESS``): the same futures
+  go to an existing scheduler. Its workers must import this project at the same version
+  (``pip install -e .`` on every worker machine); this is checked before any task is sent.
+
+Each task runs the same :class:`robots.control.Experiment` as ``python -m app --headless`` and
+returns its row (the headless summary, flattened). A task that raises becomes a row with status
+``error`` and the exception as message. A worker that dies (killed, out of memory) has its tasks
+rescheduled on the others by the scheduler; after ``distributed.scheduler.allowed-failures``
+deaths a task is recorded as ``error`` (``KilledWorker``). Rows are stored as they arrive, keyed
+by the config hash, so nothing is lost or stored twice.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import logging
+import os
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from .grid import Sweep, config_hash
+from .store import ResultStore, flatten_summary, make_row
+
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+              "MKL_NUM_THREADS": "1"}
+CONNECT_TIMEOUT_S = 5.0  # an unreachable scheduler is reported after this long
+
+
+class EngineError(RuntimeError):
+    """The cluster cannot be used (unreachable scheduler, workers without the project)."""
+
+
+# ---------------------------------------------------------------------------------------- worker side
+_ROBOTS: dict = {}
+
+
+def run_task(config: dict) -> dict:
+    """Run one configuration (on a worker). Returns its row; an exception becomes status ``error``."""
+    tic = time.perf_counter()
+    h = config_hash(config)
+    try:
+        from robots.control import Experiment, ExperimentConfig
+        from robots.loading import load_robot
+
+        cfg = ExperimentConfig(**config)
+        key = (cfg.robot, cfg.offline)
+        if key not in _ROBOTS:  # one load per worker process and robot
+            _ROBOTS[key] = load_robot(cfg.robot, offline=cfg.offline)
+        summary = Experiment(cfg, _ROBOTS[key]).run().summary()
+        row = make_row(config, h, summary["status"], summary["message"], flatten_summary(summary))
+    except Exception as exc:  # noqa: BLE001 — any failure of one run is that run's row, the sweep goes on
+        row = make_row(config, h, "error", f"{type(exc).__name__}: {exc}")
+    row["task_wall_time_s"] = time.perf_counter() - tic
+    return row
+
+
+def project_fingerprint() -> str:
+    """SHA-256 (12 hex) of the project's physics sources (solvers/, robots/): same code on every worker."""
+    import robots
+    import solvers
+
+    digest = hashlib.sha256()
+    for pkg in (solvers, robots):
+        root = Path(pkg.__file__).resolve().parent
+        for p in sorted(root.rglob("*")):
+            if p.suffix in (".py", ".urdf") and "__pycache__" not in p.parts:
+                digest.update(p.relative_to(root.parent).as_posix().encode())
+                digest.update(p.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+def worker_info() -> dict:
+    """What a worker reports about itself (checked before a sweep; used by the tests)."""
+    import numba
+
+    return {"pid": os.getpid(), "fingerprint": project_fingerprint(),
+            "numba_threads": int(numba.config.NUMBA_NUM_THREADS),
+            "env": {k: os.environ.get(k) for k in WORKER_ENV}}
+
+
+# ---------------------------------------------------------------------------------------- client side
+def scheduler_address(cli_value: str | None) -> str | None:
+    return cli_value or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+
+
+@contextlib.contextmanager
+def open_client(workers: int | None = None, scheduler: str | None = None, dashboard: bool = False,
+                timeout: float = CONNECT_TIMEOUT_S) -> Iterator:
+    """A connected ``distributed.Client``: to ``scheduler`` if given, else to a new LocalCluster."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        if "://" not in scheduler and ":" not in scheduler:
+            raise EngineError(f"--scheduler expects tcp://HOST:PORT, got {scheduler!r}")
+        try:
+            client = Client(scheduler, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise EngineError(
+                f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({type(exc).__name__}: "
+                f"{exc}). Start one with `dask scheduler` and workers with `dask worker {scheduler}`, "
+                f"or leave out --scheduler / DASK_SCHEDULER_ADDRESS to run on this machine") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise EngineError(f"--workers must be ≥ 1, got {n}")
+    env = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_ENV.items()}
+    with dask.config.set(env):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=":8787" if dashboard else None,
+                               silence_logs=logging.ERROR)
+    client = Client(cluster, set_as_default=False)
+    try:
+        if dashboard:
+            print(f"dashboard: {client.dashboard_link}", flush=True)
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def check_workers(client, timeout: float = 60.0) -> dict:
+    """Wait for ≥ 1 worker and check each runs this project's code. Returns {address: info}."""
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise EngineError(f"no Dask worker joined the scheduler within {timeout:g} s; start workers with "
+                          f"`dask worker {client.scheduler.address}`") from exc
+    try:
+        infos = client.run(worker_info)
+    except ModuleNotFoundError as exc:
+        raise EngineError(f"a worker cannot import this project ({exc}); run `pip install -e .` (same "
+                          f"version) on every worker machine") from None
+    mine = project_fingerprint()
+    bad = [a for a, i in infos.items() if i["fingerprint"] != mine]
+    if bad:
+        raise EngineError(f"worker(s) {', '.join(bad)} run different solvers/robots sources (fingerprint "
+                          f"{infos[bad[0]]['fingerprint']} ≠ {mine} here); install the same version everywhere")
+    return infos
+
+
+def _short(status_counts: Counter) -> str:
+    return " ".join(f"{k}={v}" for k, v in sorted(status_counts.items()))
+
+
+def run_sweep(sweep: Sweep, store: ResultStore, client, progress: bool = True,
+              on_row: Callable[[dict, object], None] | None = None) -> Counter:
+    """Submit every configuration not yet in ``store``; store each row as it finishes.
+
+    Returns the status counts of the rows stored in this call. KeyboardInterrupt cancels the
+    remaining futures (the rows already stored stay) and propagates.
+    """
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    todo = [(h, c) for h, c in zip(sweep.hashes(), sweep.configs, strict=True) if h not in store.done]
+    pending = dict(todo)
+    counts: Counter = Counter()
+    if not todo:
+        return counts
+    futures = [client.submit(run_task, c.to_dict(), key=f"tvqp-run-{h}", retries=0) for h, c in todo]
+    bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress, smoothing=0.05,
+               dynamic_ncols=True)
+    try:
+        for fut in as_completed(futures, loop=client.loop):
+            if fut.cancelled():  # cancelled from outside: not a result, redone on the next run
+                continue
+            if fut.status == "finished":
+                row = fut.result()
+            else:  # the task failed outside run_task (KilledWorker after repeated deaths, unpicklable)
+                h = fut.key.removeprefix("tvqp-run-")
+                exc = fut.exception()
+                row = make_row(pending[h].to_dict(), h, "error", f"{type(exc).__name__}: {exc}")
+            fut.release()
+            store.add(row)
+            counts[row["status"]] += 1
+            bar.set_postfix_str(_short(counts), refresh=False)
+            bar.update(1)
+            if on_row is not None:
+                on_row(row, client)
+    except KeyboardInterrupt:
+        client.cancel(futures)
+        raise
+    finally:
+        bar.close()
+    return counts

@@ -1,0 +1,81 @@
+"""``--dry-run``: the number of runs and a CPU-time estimate from a short calibration run.
+
+For each model in the sweep, the first configuration with that model is run here, in this
+process, for ``CALIBRATION_STEPS`` steps (after one untimed warm-up that loads numba's cache), giving
+seconds per step and the set-up time of one experiment. The estimate is
+Σ over the runs still to do of (steps · s/step of its model + set-up): an upper bound, because a
+run that diverges stops early. Per-task Dask overhead is not included (a few ms; README).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+from robots.control import Experiment, ExperimentConfig
+from robots.loading import load_robot
+
+CALIBRATION_STEPS = 2000
+
+
+@dataclass
+class Estimate:
+    runs: int
+    todo: int
+    steps: int
+    sec_per_step: dict[str, float]  # per model
+    setup_s: float
+    cpu_s: float
+
+    def text(self, workers: int) -> str:
+        rates = ", ".join(f"{m} {s * 1e6:.1f} µs/step" for m, s in self.sec_per_step.items())
+        wall = self.cpu_s / max(1, min(workers, self.todo or 1))
+        return "\n".join([
+            f"{self.runs} runs ({self.runs - self.todo} already done, {self.todo} to run), "
+            f"{self.steps:,} steps to run",
+            f"calibration (this machine, one process): {rates}; set-up {self.setup_s * 1e3:.1f} ms/run",
+            f"estimate: ≈ {_dur(self.cpu_s)} of CPU (an upper bound: diverging runs stop early), "
+            f"≈ {_dur(wall)} wall on {workers} worker(s)",
+        ])
+
+
+def _dur(s: float) -> str:
+    if s < 120:
+        return f"{s:.1f} s"
+    if s < 7200:
+        return f"{s / 60:.1f} min"
+    return f"{s / 3600:.1f} h"
+
+
+def _time_one(cfg: ExperimentConfig, robot) -> tuple[float, float, int]:
+    short = replace(cfg, duration=min(cfg.duration, CALIBRATION_STEPS * cfg.dt * 1.0000001))
+    if short.dt >= short.duration:
+        short = replace(short, duration=2 * cfg.dt)
+    tic = time.perf_counter()
+    ex = Experiment(short, robot)
+    setup = time.perf_counter() - tic
+    res = ex.run()
+    return setup, res.wall_time, res.steps
+
+
+def estimate(configs: list[ExperimentConfig], done: set[str], hashes: list[str]) -> Estimate:
+    todo = [c for c, h in zip(configs, hashes, strict=True) if h not in done]
+    robots: dict = {}
+    per_model: dict[str, float] = {}
+    setups = []
+    for cfg in configs:
+        if cfg.model in per_model:
+            continue
+        if cfg.robot not in robots:
+            robots[cfg.robot] = load_robot(cfg.robot, offline=cfg.offline)
+        _time_one(cfg, robots[cfg.robot])  # warm-up: numba's cache, first-call costs
+        setup, wall, steps = _time_one(cfg, robots[cfg.robot])
+        if steps < 100:  # diverged at once: time the same model with the overshoot-free step (same cost)
+            setup, wall, steps = _time_one(replace(cfg, euler_clamp=True, noise_amplitude=0.0),
+                                           robots[cfg.robot])
+        per_model[cfg.model] = wall / max(steps, 1)
+        setups.append(setup)
+    setup_s = sorted(setups)[len(setups) // 2] if setups else 0.0
+    steps = sum(c.steps for c in todo)
+    cpu = sum(c.steps * per_model[c.model] for c in todo) + setup_s * len(todo)
+    return Estimate(len(configs), len(todo), steps, per_model, setup_s, cpu)

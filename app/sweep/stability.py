@@ -1,0 +1,234 @@
+"""The shipped stability map (``static/stability/``) and :func:`lookup`, the lab's pre-run check.
+
+The map is a sweep folder condensed (``python -m app.sweep map OUT``): one *cell* per
+(robot, path, model, euler_clamp, dt, t_c), with its runs over the seeds, their statuses, the time
+of the first failure and the median max tracking error; every other field was held at one value,
+recorded under ``measured``. ``lookup(config)`` answers:
+
+  * ``Advice(kind="fails", …)`` when the config falls in a measured cell where some run diverged,
+    hit a singular pose or became infeasible, with the evidence and what did finish nearby, e.g.
+    "measured: the literal SPTC-AN-FOZNN diverges at dt = 1e-3, t_c = 0.01 (panda, heart; …); it
+    finishes at dt ≤ 2e-4, or with the Euler clamp (ours)";
+  * ``Advice(kind="outside", …)`` when any setting is not covered (another γ, a dt between the
+    measured ones, another path period, …): the map does not guess;
+  * ``None`` when the cell was measured and every run finished (or the run ends before the
+    measured failure time).
+
+The map's runs cover the first ``duration`` seconds of a path of period ``measured["period"]``; a
+config matches when its path period (``period``, or ``duration`` when period is none) is that one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from robots.control import ExperimentConfig
+
+MAP_DIR = Path(__file__).resolve().parents[2] / "static" / "stability"
+MAP_FILE = MAP_DIR / "map.json"
+KEY = ("robot", "path", "model", "euler_clamp", "dt", "t_c")
+# not compared: the seed (the map's cells are over its seeds), the run length (see duration in the
+# map), robot loading, and what only decides the status "limit" at the end
+IGNORED = ("seed", "duration", "period", "offline", "stop_on_limit", "limit_tolerance")
+FAILING = {"diverged": "diverges", "singular": "reaches a singular pose", "infeasible": "becomes infeasible"}
+
+
+@dataclass(frozen=True)
+class Advice:
+    kind: str  # "fails" (a measured failing cell) or "outside" (not covered by the map)
+    text: str
+    cell: dict | None = None
+
+
+def _num(v) -> str:
+    """1e-3, 2e-4, 0.01, 0.5: the short form of a measured value."""
+    if isinstance(v, bool) or not isinstance(v, float):
+        return str(v)
+    if v != 0 and abs(v) < 1e-2:
+        mant, exp = f"{v:.2e}".split("e")
+        return f"{mant.rstrip('0').rstrip('.')}e{int(exp)}"
+    return f"{v:g}"
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0)
+    return a == b
+
+
+def _clamp_applies(model: str) -> bool:
+    import solvers
+
+    return solvers.get_spec(model).euler_clamp_applies
+
+
+def _normal(config: ExperimentConfig | dict) -> dict:
+    d = config.to_dict() if isinstance(config, ExperimentConfig) else dict(config)
+    if not _clamp_applies(d["model"]):
+        d["euler_clamp"] = False  # ignored by the model (robots.control): one cell for both
+    d["period"] = d["period"] if d.get("period") is not None else d["duration"]
+    return d
+
+
+# ---------------------------------------------------------------------------------------- building
+def build_map(rows: list[dict], command: str | None = None) -> dict:
+    """Condense the rows of a sweep into the map (ValueError if a field outside KEY/IGNORED varies)."""
+    if not rows:
+        raise ValueError("no rows to build a stability map from")
+    rows = [_normal({f.name: r[f.name] for f in fields(ExperimentConfig)}) | {"_row": r} for r in rows]
+    measured = {}
+    for f in fields(ExperimentConfig):
+        if f.name in KEY or (f.name in IGNORED and f.name != "period"):
+            continue
+        vals = {json.dumps(r[f.name]) for r in rows}
+        if len(vals) > 1:
+            raise ValueError(f"{f.name} varies in the sweep ({', '.join(sorted(vals))}); the map's cells are "
+                             f"{', '.join(KEY)} (over seeds): sweep the others in separate maps")
+        measured[f.name] = rows[0][f.name]
+    durations = {r["duration"] for r in rows}
+    cells: dict[tuple, dict] = {}
+    for r in rows:
+        k = tuple(r[f] for f in KEY)
+        c = cells.setdefault(k, dict(zip(KEY, k, strict=True)) | {"runs": 0, "statuses": {}, "seeds": [],
+                                                                  "first_failure_s": None, "_err": []})
+        row = r["_row"]
+        c["runs"] += 1
+        c["seeds"].append(r["seed"])
+        c["statuses"][row["status"]] = c["statuses"].get(row["status"], 0) + 1
+        if row["status"] in FAILING:
+            t = row.get("simulated_time_s")
+            c["first_failure_s"] = t if c["first_failure_s"] is None else min(t, c["first_failure_s"])
+            c.setdefault("message", row["message"])
+        elif row["status"] in ("done", "limit") and row.get("max_tracking_error_m") is not None:
+            c["_err"].append(row["max_tracking_error_m"])
+    out = []
+    for c in cells.values():
+        errs = sorted(c.pop("_err"))
+        c["max_tracking_error_m"] = errs[len(errs) // 2] if errs else None
+        c["seeds"] = sorted(set(c["seeds"]))
+        out.append(c)
+    return {"about": "measured stability map: app/sweep/stability.py; rows are cells over the seeds",
+            "command": command, "key": list(KEY), "duration": min(durations), "measured": measured,
+            "cells": out}
+
+
+# ---------------------------------------------------------------------------------------- lookup
+_CACHE: dict[Path, dict] = {}
+
+
+def load_map(path: Path | str | None = None) -> dict | None:
+    """The shipped map (cached), or None if there is none."""
+    p = Path(path) if path is not None else MAP_FILE
+    if p not in _CACHE:
+        if not p.exists():
+            return None
+        _CACHE[p] = json.loads(p.read_text())
+    return _CACHE[p]
+
+
+def map_image(model: str, path: Path | str | None = None) -> Path | None:
+    """The PNG of the shipped map for ``model`` (for the lab's folder), or None."""
+    p = (Path(path).parent if path is not None else MAP_DIR) / f"stability_{model}.png"
+    return p if p.exists() else None
+
+
+def _name(model: str, clamp: bool) -> str:
+    import solvers
+
+    spec = solvers.get_spec(model)
+    if not spec.is_network:
+        return spec.display
+    return f"{spec.display} with the Euler clamp (ours)" if clamp else f"the literal {spec.display}"
+
+
+def _finished(c: dict) -> bool:
+    return not any(s in FAILING for s in c["statuses"])
+
+
+def _alternatives(m: dict, c: dict) -> str:
+    same = [x for x in m["cells"] if all(_same(x[k], c[k]) for k in ("robot", "path", "model", "euler_clamp", "t_c"))]
+    ok = sorted(x["dt"] for x in same if _finished(x))
+    bad = sorted(x["dt"] for x in same if not _finished(x))
+    parts = []
+    if ok and (not bad or max(ok) < min(bad)):
+        parts.append(f"it finishes at dt ≤ {_num(max(ok))}")
+    elif ok:
+        parts.append(f"it finishes at dt = {', '.join(_num(v) for v in ok)}")
+    if not c["euler_clamp"] and _clamp_applies(c["model"]):
+        cl = [x for x in m["cells"] if x["euler_clamp"] and all(_same(x[k], c[k]) for k in KEY if k != "euler_clamp")]
+        if cl and _finished(cl[0]):
+            parts.append("with the Euler clamp (ours)")
+    tc = [x for x in m["cells"] if not _same(x["t_c"], c["t_c"]) and _finished(x)
+          and all(_same(x[k], c[k]) for k in KEY if k != "t_c")]
+    if tc:
+        parts.append(f"at t_c = {', '.join(_num(x['t_c']) for x in tc)}")
+    if not parts:
+        return "no measured setting nearby finishes"
+    return parts[0] + "".join(f", or {p}" for p in parts[1:])
+
+
+def lookup(config: ExperimentConfig | dict, path: Path | str | None = None) -> Advice | None:
+    """What the measured map says about ``config``: a failing cell, outside the map, or None (fine)."""
+    m = load_map(path)
+    if m is None:
+        return Advice("outside", "no stability map is installed (static/stability/map.json)")
+    d = _normal(config)
+    for k, v in m["measured"].items():
+        if k in d and not _same(d[k], v):
+            what = "path period" if k == "period" else k
+            return Advice("outside", f"outside the measured stability map: {what} = {_num(d[k])} "
+                                     f"(measured only at {_num(v)}); no advice")
+    cands = m["cells"]
+    for n, k in enumerate(KEY):  # narrow down field by field: the first one not measured is named
+        nxt = [c for c in cands if _same(c[k], d[k])]
+        if not nxt:
+            ctx = ", ".join(f"{kk} = {_num(d[kk])}" for kk in KEY[:n])
+            have = ", ".join(_num(v) for v in sorted({c[k] for c in cands}))
+            return Advice("outside", f"outside the measured stability map: {k} = {_num(d[k])} was not measured"
+                                     f"{' with ' + ctx if ctx else ''} (measured: {have}); no advice")
+        cands = nxt
+    cell = cands[0]
+    if _finished(cell):
+        return None
+    if cell["first_failure_s"] is not None and d["duration"] <= cell["first_failure_s"]:
+        return None  # the run ends before the measured failure
+    status = max((s for s in cell["statuses"] if s in FAILING), key=cell["statuses"].get)
+    n_fail = sum(v for s, v in cell["statuses"].items() if s in FAILING)
+    where = (f"{d['robot']}, {d['path']}; at t = {cell['first_failure_s']:.3g} s in {n_fail} of "
+             f"{cell['runs']} seed(s)")
+    text = (f"measured: {_name(d['model'], cell['euler_clamp'])} {FAILING[status]} at dt = {_num(d['dt'])}, "
+            f"t_c = {_num(d['t_c'])} ({where}); {_alternatives(m, cell)}")
+    return Advice("fails", text, cell)
+
+
+# ---------------------------------------------------------------------------------------- CLI
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m app.sweep map",
+                                 description="Write the lab's stability map (JSON + PNG per model) from a sweep.")
+    ap.add_argument("out", help="the sweep folder")
+    ap.add_argument("--to", default=str(MAP_DIR), help="where to write map.json and stability_<model>.png")
+    ns = ap.parse_args(argv)
+    from .report import cells, plot_stability
+    from .report import load as load_sweep
+
+    try:
+        spec, rows, _ = load_sweep(ns.out)
+        m = build_map(rows, spec.get("command"))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    to = Path(ns.to)
+    to.mkdir(parents=True, exist_ok=True)
+    (to / "map.json").write_text(json.dumps(m, indent=1) + "\n")
+    axes = spec["axes"]
+    x, y = ("dt", "t_c") if {"dt", "t_c"} <= set(axes) else (list(axes)[0], None)
+    figs = plot_stability(cells(rows, axes), axes, to, x, y)
+    n_fail = sum(not _finished(c) for c in m["cells"])
+    print(f"wrote {to / 'map.json'} ({len(m['cells'])} cells, {n_fail} with failures) and "
+          + ", ".join(str(p) for p in figs))
+    return 0
