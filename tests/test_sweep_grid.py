@@ -84,7 +84,8 @@ class FakeScenario:
 
 def _fake_scenarios():
     mod = types.ModuleType("robots.scenarios")
-    mod.SCENARIOS = {"fast": FakeScenario("fast", "period short", {"period": 1.0, "duration": 0.5}, ("panda", "rizon4"))}
+    fast = FakeScenario("fast", "period short", {"period": 1.0, "duration": 0.5}, ("panda", "rizon4"))
+    mod.SCENARIOS = {"fast": fast}
 
     def get_scenario(name):
         if name not in mod.SCENARIOS:
@@ -120,7 +121,7 @@ def test_scenario_module_missing(monkeypatch):
 def _row(cfg: ExperimentConfig, status="done", err=1e-4, res=1e-3):
     metrics = {"reached_end": status in ("done", "limit"), "max_tracking_error_m": err,
                "median_residual_after_tc": res, "steps": cfg.steps, "simulated_time_s": 0.012}
-    return make_row(cfg.to_dict(), config_hash(cfg), status, f"a message, with\nnewline", metrics, 0.5)
+    return make_row(cfg.to_dict(), config_hash(cfg), status, "a message, with\nnewline", metrics, 0.5)
 
 
 def test_store_resumes_and_refuses_another_sweep(tmp_path):

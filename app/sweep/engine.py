@@ -171,15 +171,17 @@ def run_sweep(sweep: Sweep, store: ResultStore, client, progress: bool = True,
     counts: Counter = Counter()
     if not todo:
         return counts
-    futures = [client.submit(run_task, c.to_dict(), key=f"tvqp-run-{h}", retries=0) for h, c in todo]
+    # one batch (client.map); results are fetched in the background as tasks finish (with_results)
+    futures = client.map(run_task, [c.to_dict() for _, c in todo], key=[f"tvqp-run-{h}" for h, _ in todo],
+                         retries=0)
     bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress, smoothing=0.05,
                dynamic_ncols=True)
     try:
-        for fut in as_completed(futures, loop=client.loop):
+        for fut, result in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
             if fut.cancelled():  # cancelled from outside: not a result, redone on the next run
                 continue
             if fut.status == "finished":
-                row = fut.result()
+                row = result
             else:  # the task failed outside run_task (KilledWorker after repeated deaths, unpicklable)
                 h = fut.key.removeprefix("tvqp-run-")
                 exc = fut.exception()

@@ -62,6 +62,16 @@ def parse_value(name: str, text: str):
     return value
 
 
+def fmt_value(v) -> str:
+    """A field value, short: 1e-3, 2.5e-4, 0.01, 0.5, True, heart."""
+    if isinstance(v, bool) or not isinstance(v, float):
+        return str(v)
+    if v != 0 and abs(v) < 1e-2:
+        mant, exp = f"{v:.2e}".split("e")
+        return f"{mant.rstrip('0').rstrip('.')}e{int(exp)}"
+    return f"{v:g}"
+
+
 def _clean_float(x: float) -> float:
     """12 significant digits: log/lin ranges give 1e-05, not 1.0000000000000003e-05."""
     return float(f"{x:.12g}")

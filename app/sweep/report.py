@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .grid import FIELDS, sweep_from_spec
+from .grid import FIELDS, fmt_value, sweep_from_spec
 from .store import read_rows, read_spec
 
 REACHED = ("done", "limit")
@@ -86,11 +86,7 @@ def cells(rows: list[dict], axes: dict) -> list[dict]:
 
 
 def _fmt(v) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
+    return "—" if v is None else (f"{v:.2e}" if isinstance(v, float) else str(v))
 
 
 def write_tables(cs: list[dict], fields_: list[str], out: Path) -> str:
@@ -98,7 +94,8 @@ def write_tables(cs: list[dict], fields_: list[str], out: Path) -> str:
     heads = fields_ + ["runs", "success", "statuses"] + [f"{lab} {s}" for _, lab in STATS for s in ("median", "p95")]
     lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
     for c in cs:
-        cells_ = [_fmt(c[k]) if k != "success" else f"{100 * c[k]:.0f} %" for k in cols]
+        cells_ = ([fmt_value(c[k]) for k in fields_] + [str(c["n"]), f"{100 * c['success']:.0f} %", c["statuses"]]
+                  + [_fmt(c[k]) for k in cols[len(fields_) + 3:]])
         lines.append("| " + " | ".join(cells_) + " |")
     md = "\n".join(lines) + "\n"
     (out / "report.md").write_text(md)
@@ -138,37 +135,45 @@ def choose_axes(axes: dict, requested: str | None = None) -> tuple[str, str | No
 
 
 def _label(k: str, v) -> str:
-    return f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+    return f"{k}={fmt_value(v)}"
 
 
-def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None) -> list[Path]:
-    """One PNG per model (or one if the model is an axis); a panel per combination of the other fields."""
+def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None,
+                   per_file: tuple[str, ...] | None = None, note: str = "",
+                   cell: tuple[float, float] = (1.45, 0.75)) -> list[Path]:
+    """Stability maps: one PNG per combination of ``per_file`` (default: the model, unless it is an axis),
+    one panel per combination of the remaining swept fields, x × y cells coloured by the median max
+    tracking error. A file with no measured cell is not written."""
     from matplotlib.colors import LogNorm
 
     plt = _plt()
     out.mkdir(parents=True, exist_ok=True)
-    per_file = "model" if "model" in axes and "model" not in (x, y) else None
-    facets = [k for k in cell_fields(axes) if k not in (x, y, per_file)]
+    if per_file is None:
+        per_file = ("model",) if "model" in axes and "model" not in (x, y) else ()
+    facets = [k for k in cell_fields(axes) if k not in (x, y, *per_file)]
     xs, ys = axes[x], (axes[y] if y else [None])
     col = "max_tracking_error_m_median"
     vals = [c[col] for c in cs if c[col] is not None and c[col] > 0]
     norm = LogNorm(min(vals), max(vals)) if vals and min(vals) < max(vals) else None
+    combos = list(itertools.product(*(axes[k] for k in facets)))
+    ncol = len(axes[facets[-1]]) if facets and len(axes[facets[-1]]) <= 4 else min(3, len(combos))
+    nrow = math.ceil(len(combos) / ncol)
+    fs = 8 if cell[0] >= 1.2 else 7
     paths = []
-    for fv in (axes[per_file] if per_file else [None]):
-        combos = list(itertools.product(*(axes[k] for k in facets)))
-        ncol = min(3, len(combos))
-        nrow = math.ceil(len(combos) / ncol)
-        fig, axs = plt.subplots(nrow, ncol, squeeze=False, figsize=(1.2 + 1.45 * len(xs) * ncol,
-                                                                    0.9 + (0.75 * len(ys) + 0.7) * nrow))
+    for fv in itertools.product(*(axes[k] for k in per_file)):
+        file_sel = dict(zip(per_file, fv, strict=True))
+        mine = [c for c in cs if all(c[k] == v for k, v in file_sel.items())]
+        if not mine:
+            continue
+        fig, axs = plt.subplots(nrow, ncol, squeeze=False, layout="constrained",
+                                figsize=(1.6 + cell[0] * len(xs) * ncol, 0.8 + (cell[1] * len(ys) + 0.8) * nrow))
         for ax in axs.flat[len(combos):]:
             ax.axis("off")
         im = None
         for ax, combo in zip(axs.flat, combos, strict=False):
             sel = dict(zip(facets, combo, strict=True))
-            if per_file:
-                sel[per_file] = fv
             grid = np.full((len(ys), len(xs)), np.nan)
-            for c in cs:
+            for c in mine:
                 if any(c[k] != v for k, v in sel.items()) or c[x] not in xs or (y and c[y] not in ys):
                     continue
                 i, j = (ys.index(c[y]) if y else 0), xs.index(c[x])
@@ -178,24 +183,26 @@ def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None)
                 if c["reached"] == 0:
                     ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.82", hatch="///",
                                                edgecolor="0.55", lw=0))
-                    ax.text(j, i, f"✗\n{c['failure']}", ha="center", va="center", fontsize=8, color="0.15")
+                    ax.text(j, i, f"✗\n{c['failure']}", ha="center", va="center", fontsize=fs, color="0.1")
                 else:
                     txt = f"{v:.1e}" + (f"\n✗ {failed}/{c['n']}" if failed else "")
-                    ax.text(j, i, txt, ha="center", va="center", fontsize=8, color="w",
-                            path_effects=_outline())
+                    ax.text(j, i, txt, ha="center", va="center", fontsize=fs, color="w", path_effects=_outline())
             im = ax.imshow(np.ma.masked_invalid(grid), cmap="viridis", norm=norm, aspect="auto", origin="lower")
-            ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else str(v) for v in xs], fontsize=8)
-            ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys] if y else [])
-            ax.set_xlabel(x)
+            ax.set_xticks(range(len(xs)), [fmt_value(v) for v in xs], fontsize=8)
+            ax.set_yticks(range(len(ys)), [fmt_value(v) for v in ys] if y else [], fontsize=8)
+            ax.set_xlabel(x, fontsize=9)
             if y:
-                ax.set_ylabel(y)
-            ax.set_title(", ".join(_label(k, v) for k, v in sel.items() if k != per_file) or "", fontsize=9)
+                ax.set_ylabel(y, fontsize=9)
+            ax.set_title(", ".join(fmt_value(v) for v in sel.values()), fontsize=9)
         if im is not None:
-            fig.colorbar(im, ax=axs.ravel().tolist(), label="max tracking error [m]\n(median over seeds)")
-        title = f"stability map: {fv}" if per_file else "stability map"
-        fig.suptitle(title + "   (✗ = no run reached T; k/n = runs that failed)", fontsize=10)
-        name = f"stability_{fv}.png" if per_file else "stability.png"
-        fig.savefig(out / name, dpi=110, bbox_inches="tight")
+            fig.colorbar(im, ax=axs.ravel().tolist(), shrink=0.9,
+                         label="max tracking error [m]\n(median over seeds)")
+        head = ", ".join(_label(k, v) for k, v in file_sel.items())
+        fig.suptitle(f"stability map{': ' + head if head else ''}\n{note + '; ' if note else ''}"
+                     f"✗ = no run reached T, k/n = runs that failed", fontsize=9)
+        name = "stability" + "".join(f"_{fmt_value(v)}" if k != "euler_clamp" else ("_clamp" if v else "")
+                                     for k, v in file_sel.items()) + ".png"
+        fig.savefig(out / name, dpi=110)
         plt.close(fig)
         paths.append(out / name)
     return paths
@@ -240,7 +247,7 @@ def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40)
                 ax.annotate(f"✗{failed}", (i, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom",
                             fontsize=7, color="C3")
         ax.set_yscale("log")
-        ax.set_xticks(range(len(ks)), ["\n".join(_fmt(v) for v in k) for k in ks], fontsize=7)
+        ax.set_xticks(range(len(ks)), ["\n".join(fmt_value(v) for v in k) for k in ks], fontsize=7)
         ax.set_xlim(-0.7, len(ks) - 0.3)
         ax.set_ylabel("max tracking error [m]")
         ax.set_title(f"Monte-Carlo over {len(axes['seed'])} seeds ({' / '.join(fields_)}; ✗k = runs not reaching T)",
@@ -250,6 +257,13 @@ def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40)
         plt.close(fig)
         paths.append(out / name)
     return paths
+
+
+def fixed_note(spec: dict, row: dict) -> str:
+    """The settings every run shares that a reader needs (robot, path, model if not swept; the --set values)."""
+    shared = {k: row[k] for k in ("robot", "path", "model") if k not in spec["axes"]}
+    shared.update({k: v for k, v in spec["fixed"].items() if k not in shared})
+    return ", ".join(f"{k}={fmt_value(v)}" for k, v in shared.items())
 
 
 def report(out: Path | str, axes_arg: str | None = None) -> tuple[str, list[Path], int]:
@@ -263,7 +277,8 @@ def report(out: Path | str, axes_arg: str | None = None) -> tuple[str, list[Path
     cs = cells(rows, axes)
     md = write_tables(cs, fields_, out)
     x, y = choose_axes(axes, axes_arg)
-    figs = plot_stability(cs, axes, out / "figures", x, y) + plot_montecarlo(rows, axes, out / "figures")
+    figs = (plot_stability(cs, axes, out / "figures", x, y, note=fixed_note(spec, rows[0]))
+            + plot_montecarlo(rows, axes, out / "figures"))
     return md, figs, other
 
 

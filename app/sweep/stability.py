@@ -29,6 +29,8 @@ from pathlib import Path
 
 from robots.control import ExperimentConfig
 
+from .grid import fmt_value as _num
+
 MAP_DIR = Path(__file__).resolve().parents[2] / "static" / "stability"
 MAP_FILE = MAP_DIR / "map.json"
 KEY = ("robot", "path", "model", "euler_clamp", "dt", "t_c")
@@ -43,16 +45,6 @@ class Advice:
     kind: str  # "fails" (a measured failing cell) or "outside" (not covered by the map)
     text: str
     cell: dict | None = None
-
-
-def _num(v) -> str:
-    """1e-3, 2e-4, 0.01, 0.5: the short form of a measured value."""
-    if isinstance(v, bool) or not isinstance(v, float):
-        return str(v)
-    if v != 0 and abs(v) < 1e-2:
-        mant, exp = f"{v:.2e}".split("e")
-        return f"{mant.rstrip('0').rstrip('.')}e{int(exp)}"
-    return f"{v:g}"
 
 
 def _same(a, b) -> bool:
@@ -76,11 +68,16 @@ def _normal(config: ExperimentConfig | dict) -> dict:
 
 
 # ---------------------------------------------------------------------------------------- building
+def drop_twins(rows: list[dict]) -> list[dict]:
+    """Drop euler_clamp=True rows of models it does not apply to (the same run as euler_clamp=False)."""
+    return [r for r in rows if not (r["euler_clamp"] and not _clamp_applies(r["model"]))]
+
+
 def build_map(rows: list[dict], command: str | None = None) -> dict:
     """Condense the rows of a sweep into the map (ValueError if a field outside KEY/IGNORED varies)."""
     if not rows:
         raise ValueError("no rows to build a stability map from")
-    rows = [_normal({f.name: r[f.name] for f in fields(ExperimentConfig)}) | {"_row": r} for r in rows]
+    rows = [_normal({f.name: r[f.name] for f in fields(ExperimentConfig)}) | {"_row": r} for r in drop_twins(rows)]
     measured = {}
     for f in fields(ExperimentConfig):
         if f.name in KEY or (f.name in IGNORED and f.name != "period"):
@@ -117,6 +114,13 @@ def build_map(rows: list[dict], command: str | None = None) -> dict:
             "cells": out}
 
 
+def dump_map(m: dict) -> str:
+    """JSON with one cell per line (readable diffs when the map is regenerated)."""
+    head = {k: v for k, v in m.items() if k != "cells"}
+    lines = [json.dumps(c, separators=(",", ":")) for c in m["cells"]]
+    return json.dumps(head, indent=1)[:-2] + ',\n "cells": [\n  ' + ",\n  ".join(lines) + "\n ]\n}\n"
+
+
 # ---------------------------------------------------------------------------------------- lookup
 _CACHE: dict[Path, dict] = {}
 
@@ -131,9 +135,10 @@ def load_map(path: Path | str | None = None) -> dict | None:
     return _CACHE[p]
 
 
-def map_image(model: str, path: Path | str | None = None) -> Path | None:
-    """The PNG of the shipped map for ``model`` (for the lab's folder), or None."""
-    p = (Path(path).parent if path is not None else MAP_DIR) / f"stability_{model}.png"
+def map_image(model: str, euler_clamp: bool = False, path: Path | str | None = None) -> Path | None:
+    """The PNG of the shipped map for ``model`` (with the clamp, if it applies), for the lab's folder."""
+    clamp = "_clamp" if euler_clamp and _clamp_applies(model) else ""
+    p = (Path(path).parent if path is not None else MAP_DIR) / f"stability_{model}{clamp}.png"
     return p if p.exists() else None
 
 
@@ -198,10 +203,13 @@ def lookup(config: ExperimentConfig | dict, path: Path | str | None = None) -> A
     if cell["first_failure_s"] is not None and d["duration"] <= cell["first_failure_s"]:
         return None  # the run ends before the measured failure
     status = max((s for s in cell["statuses"] if s in FAILING), key=cell["statuses"].get)
+    verb = FAILING[status]
+    if status == "diverged" and cell.get("message", "").startswith("tracking error"):
+        verb = f"loses track (error > abort_error = {_num(m['measured']['abort_error'])} m)"
     n_fail = sum(v for s, v in cell["statuses"].items() if s in FAILING)
-    where = (f"{d['robot']}, {d['path']}; at t = {cell['first_failure_s']:.3g} s in {n_fail} of "
-             f"{cell['runs']} seed(s)")
-    text = (f"measured: {_name(d['model'], cell['euler_clamp'])} {FAILING[status]} at dt = {_num(d['dt'])}, "
+    seeds = (f"seed {cell['seeds'][0]}" if cell["runs"] == 1 else f"{n_fail} of {cell['runs']} seeds")
+    where = f"{d['robot']}, {d['path']}; at t = {cell['first_failure_s']:.3g} s, {seeds}"
+    text = (f"measured: {_name(d['model'], cell['euler_clamp'])} {verb} at dt = {_num(d['dt'])}, "
             f"t_c = {_num(d['t_c'])} ({where}); {_alternatives(m, cell)}")
     return Advice("fails", text, cell)
 
@@ -211,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m app.sweep map",
                                  description="Write the lab's stability map (JSON + PNG per model) from a sweep.")
     ap.add_argument("out", help="the sweep folder")
-    ap.add_argument("--to", default=str(MAP_DIR), help="where to write map.json and stability_<model>.png")
+    ap.add_argument("--to", default=str(MAP_DIR), help="where to write map.json and the PNGs")
     ns = ap.parse_args(argv)
     from .report import cells, plot_stability
     from .report import load as load_sweep
@@ -224,10 +232,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     to = Path(ns.to)
     to.mkdir(parents=True, exist_ok=True)
-    (to / "map.json").write_text(json.dumps(m, indent=1) + "\n")
+    (to / "map.json").write_text(dump_map(m))
     axes = spec["axes"]
-    x, y = ("dt", "t_c") if {"dt", "t_c"} <= set(axes) else (list(axes)[0], None)
-    figs = plot_stability(cells(rows, axes), axes, to, x, y)
+    if not {"dt", "t_c"} <= set(axes):
+        print("error: the map's sweep must sweep dt and t_c (its two axes)", file=sys.stderr)
+        return 2
+    per_file = tuple(k for k in ("model", "euler_clamp") if k in axes)
+    seeds = axes.get("seed", [rows[0]["seed"]])
+    figs = plot_stability(cells(drop_twins(rows), axes), axes, to, "dt", "t_c", per_file=per_file,
+                          note=f"first {m['duration']:g} s of the {m['measured']['period']:g} s path, "
+                               f"seed(s) {', '.join(map(str, seeds))}", cell=(0.95, 0.5))
+    for p in figs:  # flat colours: a 256-colour palette keeps each PNG small (shipped in the repository)
+        from PIL import Image
+
+        Image.open(p).convert("RGB").quantize(256).save(p, optimize=True)
     n_fail = sum(not _finished(c) for c in m["cells"])
     print(f"wrote {to / 'map.json'} ({len(m['cells'])} cells, {n_fail} with failures) and "
           + ", ".join(str(p) for p in figs))
