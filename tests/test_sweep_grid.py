@@ -67,6 +67,16 @@ def test_bad_input_refused_before_anything_starts(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_dry_run_counts_and_estimates_without_running(tmp_path, capsys):
+    out = tmp_path / "o"
+    args = ["--grid", "seed=0..2", "--grid", "dt=1e-3,5e-4", "--set", "duration=0.02", "--set", "period=10"]
+    assert sweep_main([*args, "--dry-run", "--out", str(out), "--workers", "4"]) == 0
+    text = capsys.readouterr().out
+    assert "6 runs (0 already done, 6 to run), 180 steps to run" in text  # 3 × (20 + 40) steps
+    assert "µs/step" in text and "wall on 4 worker(s)" in text
+    assert not out.exists()
+
+
 def test_config_hash_is_the_full_config():
     a = ExperimentConfig(dt=1e-3)
     assert config_hash(a) == config_hash(a.to_dict()) == config_hash(ExperimentConfig(dt=0.001))

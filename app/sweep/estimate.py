@@ -1,8 +1,8 @@
 """``--dry-run``: the number of runs and a CPU-time estimate from a short calibration run.
 
 For each model in the sweep, the first configuration with that model is run here, in this
-process, for ``CALIBRATION_STEPS`` steps (after one untimed warm-up that loads numba's cache), giving
-seconds per step and the set-up time of one experiment. The estimate is
+process, for ``CALIBRATION_STEPS`` steps (after one untimed warm-up that loads numba's cache; the
+fastest of ``REPEATS``), giving seconds per step and the set-up time of one experiment. The estimate is
 Σ over the runs still to do of (steps · s/step of its model + set-up): an upper bound, because a
 run that diverges stops early. Per-task Dask overhead is not included (a few ms; README).
 """
@@ -16,6 +16,7 @@ from robots.control import Experiment, ExperimentConfig
 from robots.loading import load_robot
 
 CALIBRATION_STEPS = 2000
+REPEATS = 3  # the fastest of 3 timed runs: on a shared machine the others measure the load
 
 
 @dataclass
@@ -34,7 +35,7 @@ class Estimate:
             f"{self.runs} runs ({self.runs - self.todo} already done, {self.todo} to run), "
             f"{self.steps:,} steps to run",
             f"calibration (this machine, one process): {rates}; set-up {self.setup_s * 1e3:.1f} ms/run",
-            f"estimate: ≈ {_dur(self.cpu_s)} of CPU (an upper bound: diverging runs stop early), "
+            f"estimate: ≈ {_dur(self.cpu_s)} of CPU (every run counted to T: diverging runs stop early), "
             f"≈ {_dur(wall)} wall on {workers} worker(s)",
         ])
 
@@ -71,12 +72,12 @@ def estimate(configs: list[ExperimentConfig], done: set[str], hashes: list[str])
         if cfg.robot not in robots:
             robots[cfg.robot] = load_robot(cfg.robot, offline=cfg.offline)
         _time_one(cfg, robots[cfg.robot])  # warm-up: numba's cache, first-call costs
-        setup, wall, steps = _time_one(cfg, robots[cfg.robot])
-        if steps < 100:  # diverged at once: time the same model with the overshoot-free step (same cost)
-            setup, wall, steps = _time_one(replace(cfg, euler_clamp=True, noise_amplitude=0.0),
-                                           robots[cfg.robot])
-        per_model[cfg.model] = wall / max(steps, 1)
-        setups.append(setup)
+        probe = cfg
+        if _time_one(cfg, robots[cfg.robot])[2] < 100:  # diverged at once: time the same model without
+            probe = replace(cfg, euler_clamp=True, noise_amplitude=0.0)  # noise (about the same cost)
+        best = min((_time_one(probe, robots[cfg.robot]) for _ in range(REPEATS)), key=lambda r: r[1] / max(r[2], 1))
+        per_model[cfg.model] = best[1] / max(best[2], 1)
+        setups.append(best[0])
     setup_s = sorted(setups)[len(setups) // 2] if setups else 0.0
     steps = sum(c.steps for c in todo)
     cpu = sum(c.steps * per_model[c.model] for c in todo) + setup_s * len(todo)

@@ -21,6 +21,7 @@ import csv
 import itertools
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -139,7 +140,7 @@ def _label(k: str, v) -> str:
 
 
 def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None,
-                   per_file: tuple[str, ...] | None = None, note: str = "",
+                   per_file: tuple[str, ...] | None = None, note: str | Callable[[dict], str] = "",
                    cell: tuple[float, float] = (1.45, 0.75)) -> list[Path]:
     """Stability maps: one PNG per combination of ``per_file`` (default: the model, unless it is an axis),
     one panel per combination of the remaining swept fields, x × y cells coloured by the median max
@@ -198,7 +199,8 @@ def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None,
             fig.colorbar(im, ax=axs.ravel().tolist(), shrink=0.9,
                          label="max tracking error [m]\n(median over seeds)")
         head = ", ".join(_label(k, v) for k, v in file_sel.items())
-        fig.suptitle(f"stability map{': ' + head if head else ''}\n{note + '; ' if note else ''}"
+        text = note(file_sel) if callable(note) else note
+        fig.suptitle(f"stability map{': ' + head if head else ''}\n{text + '; ' if text else ''}"
                      f"✗ = no run reached T, k/n = runs that failed", fontsize=9)
         name = "stability" + "".join(f"_{fmt_value(v)}" if k != "euler_clamp" else ("_clamp" if v else "")
                                      for k, v in file_sel.items()) + ".png"
@@ -232,7 +234,7 @@ def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40)
     paths = []
     for page in range(0, len(keys), per_page):
         ks = keys[page: page + per_page]
-        fig, ax = plt.subplots(figsize=(2.0 + 0.55 * len(ks), 4.2))
+        fig, ax = plt.subplots(figsize=(2.0 + 0.95 * len(ks), 4.2), layout="constrained")
         for i, k in enumerate(ks):
             rs = groups[k]
             v = [r["max_tracking_error_m"] for r in rs if r["status"] in REACHED and r["max_tracking_error_m"]]

@@ -208,7 +208,7 @@ def lookup(config: ExperimentConfig | dict, path: Path | str | None = None) -> A
         verb = f"loses track (error > abort_error = {_num(m['measured']['abort_error'])} m)"
     n_fail = sum(v for s, v in cell["statuses"].items() if s in FAILING)
     seeds = (f"seed {cell['seeds'][0]}" if cell["runs"] == 1 else f"{n_fail} of {cell['runs']} seeds")
-    where = f"{d['robot']}, {d['path']}; at t = {cell['first_failure_s']:.3g} s, {seeds}"
+    where = f"{d['robot']}, {d['path']}; first at t = {cell['first_failure_s']:.3g} s, {seeds}"
     text = (f"measured: {_name(d['model'], cell['euler_clamp'])} {verb} at dt = {_num(d['dt'])}, "
             f"t_c = {_num(d['t_c'])} ({where}); {_alternatives(m, cell)}")
     return Advice("fails", text, cell)
@@ -217,31 +217,46 @@ def lookup(config: ExperimentConfig | dict, path: Path | str | None = None) -> A
 # ---------------------------------------------------------------------------------------- CLI
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m app.sweep map",
-                                 description="Write the lab's stability map (JSON + PNG per model) from a sweep.")
-    ap.add_argument("out", help="the sweep folder")
+                                 description="Write the lab's stability map (JSON + PNG per model) from sweeps.")
+    ap.add_argument("out", nargs="+", help="the sweep folder(s); their rows are merged")
     ap.add_argument("--to", default=str(MAP_DIR), help="where to write map.json and the PNGs")
     ns = ap.parse_args(argv)
     from .report import cells, plot_stability
     from .report import load as load_sweep
 
+    rows, commands, axes = [], [], {}
     try:
-        spec, rows, _ = load_sweep(ns.out)
-        m = build_map(rows, spec.get("command"))
+        for out in ns.out:
+            spec, mine, _ = load_sweep(out)
+            rows += mine
+            commands.append(spec.get("command"))
+            for k, vals in spec["axes"].items():  # the union of the sweeps' axes, in order
+                axes.setdefault(k, [])
+                axes[k] += [v for v in vals if v not in axes[k]]
+        if not {"dt", "t_c"} <= set(axes):
+            raise ValueError("the map's sweeps must sweep dt and t_c (its two axes)")
+        if len({r["duration"] for r in rows}) > 1:
+            raise ValueError("the map's sweeps must share one duration")
+        rows = list({r["config_hash"]: r for r in rows}.values())  # a run in two folders counts once
+        m = build_map(rows, " && ".join(c or "?" for c in commands))
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     to = Path(ns.to)
     to.mkdir(parents=True, exist_ok=True)
     (to / "map.json").write_text(dump_map(m))
-    axes = spec["axes"]
-    if not {"dt", "t_c"} <= set(axes):
-        print("error: the map's sweep must sweep dt and t_c (its two axes)", file=sys.stderr)
-        return 2
     per_file = tuple(k for k in ("model", "euler_clamp") if k in axes)
-    seeds = axes.get("seed", [rows[0]["seed"]])
-    figs = plot_stability(cells(drop_twins(rows), axes), axes, to, "dt", "t_c", per_file=per_file,
-                          note=f"first {m['duration']:g} s of the {m['measured']['period']:g} s path, "
-                               f"seed(s) {', '.join(map(str, seeds))}", cell=(0.95, 0.5))
+    seeds: dict[str, set] = {}
+    for r in rows:
+        seeds.setdefault(r["model"], set()).add(r["seed"])
+
+    def note(sel: dict) -> str:
+        ss = sorted(seeds.get(sel.get("model"), {r["seed"] for r in rows}))
+        return (f"first {m['duration']:g} s of the {m['measured']['period']:g} s path, "
+                f"seed{'s' if len(ss) > 1 else ''} {', '.join(map(str, ss))}")
+
+    figs = plot_stability(cells(drop_twins(rows), axes), axes, to, "dt", "t_c", per_file=per_file, note=note,
+                          cell=(0.95, 0.5))
     for p in figs:  # flat colours: a 256-colour palette keeps each PNG small (shipped in the repository)
         from PIL import Image
 
