@@ -94,22 +94,36 @@ def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
     assert {k.removeprefix("tvqp-run-") for k in killed["keys"]} <= set(hashes)
 
 
+def test_workers_with_other_sources_are_refused(monkeypatch):
+    import app.sweep.engine as engine
+
+    with open_client(1) as client:
+        assert len(engine.check_workers(client)) == 1
+        monkeypatch.setattr(engine, "project_fingerprint", lambda: "000000000000")  # this side only
+        with pytest.raises(engine.EngineError, match="run different solvers/robots sources"):
+            engine.check_workers(client)
+
+
 def test_ctrl_c_keeps_rows_and_the_same_command_resumes(tmp_path):
     out = tmp_path / "o"
     args = ["--grid", "seed=0..23", "--set", "dt=1e-4", "--set", "duration=0.5", "--set", "period=10",
             "--workers", "2", "--out", str(out), "--no-progress"]
     proc = subprocess.Popen([sys.executable, "-m", "app.sweep", *args], cwd=ROOT, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     csv = out / "results.csv"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (csv.exists() and len(csv.read_text().splitlines()) >= 3):
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the whole process group, workers too
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "re-run the same command to resume" in err
+    assert "KeyboardInterrupt" not in err  # the workers ignore SIGINT; the sweep stops them
     kept = read_rows(out)
     assert 2 <= len(kept) < 24
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(out / "results.parquet").num_rows == len(kept)  # written on the way out
     r = _sweep_cli(*args)
     assert r.returncode == 0, r.stderr
     assert f"{len(kept)} already in" in r.stdout

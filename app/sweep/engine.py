@@ -20,8 +20,11 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib.util
 import logging
 import os
+import signal
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
@@ -117,11 +120,21 @@ def open_client(workers: int | None = None, scheduler: str | None = None, dashbo
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise EngineError(f"--workers must be ≥ 1, got {n}")
+    if dashboard and importlib.util.find_spec("bokeh") is None:
+        raise EngineError("--dashboard needs bokeh (pip install bokeh)")
     env = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_ENV.items()}
-    with dask.config.set(env):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":8787" if dashboard else None,
-                               silence_logs=logging.ERROR)
+    # the worker processes inherit "ignore SIGINT": Ctrl-C in a terminal reaches the whole process
+    # group, and only this process should act on it (it stops the sweep and closes the cluster)
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        with dask.config.set(env):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=":8787" if dashboard else None,
+                                   silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
     client = Client(cluster, set_as_default=False)
     try:
         if dashboard:
