@@ -129,7 +129,9 @@ def test_lab_survives_abuse(lab, tmp_path, monkeypatch):
     apply(dt=0.001, zeta_rule=False, zeta=1.0)  # ζ ≤ Δ = 2
     assert "Not applied" in lab.warning and "zeta" in lab.warning
     apply(zeta_rule=True, gamma=2.0, model="qp")
-    assert lab.warning == "" and lab.config.gamma == 2.0
+    # no warning left; only the stability map's note that these settings are outside what it measured
+    assert "⚠️" not in lab.warning and lab.config.gamma == 2.0
+    assert lab.warning.startswith("ℹ️ outside the measured stability map")
 
     # layouts: row (bases a reach apart) → overlay (one base) → row
     bases = np.array([a.root.position for a in lab.scene.arms])

@@ -29,6 +29,7 @@ from collections.abc import Callable
 import numpy as np
 
 import solvers
+from app.sweep.stability import lookup as stability_lookup
 from robots.control import Experiment, ExperimentConfig
 from robots.loading import load_robot
 
@@ -57,6 +58,23 @@ def consistency_warnings(config: ExperimentConfig) -> list[str]:
     delta = noise_bound(config)
     if config.zeta is not None and delta > 0 and config.zeta <= delta:
         out.append(f"ζ = {config.zeta:g} ≤ Δ = {delta:g}: the anti-noise models need ζ > Δ.")
+    return out
+
+
+def stability_notes(config: ExperimentConfig, models: list[str]) -> list[str]:
+    """What the shipped stability map (``app.sweep.stability``) measured for these settings.
+
+    A model whose cell was measured to fail gets a warning with the evidence; settings the map does
+    not cover are said to be outside it, once (the map does not guess); measured-fine cells say nothing.
+    """
+    out: list[str] = []
+    for m in models:
+        adv = stability_lookup(dataclasses.replace(config, model=m))
+        if adv is None:
+            continue
+        note = (f"⚠️ {adv.text}" if adv.kind == "fails" else f"ℹ️ {adv.text}")
+        if note not in out:
+            out.append(note)
     return out
 
 
@@ -236,7 +254,8 @@ class Session:
                                     if v != getattr(self.config, k)}
                 if models != self.models:
                     self.last_change["models"] = models
-            self.warning = " ".join(f"⚠️ {n}" for n in consistency_warnings(cfg))
+            self.warning = "  \n".join([f"⚠️ {n}" for n in consistency_warnings(cfg)]
+                                        + stability_notes(cfg, models))
             self.runs = [Run(e) for e in exps]
             self.robot, self.config = robot, cfg
             self.history = History(models, nq=len(robot.q_home), capacity=self.history_capacity)

@@ -27,6 +27,7 @@ from .plots import JOINT_MODES, PLOT_POINTS, WINDOWS, Plots
 from .scenario import ScenarioMenu
 from .scene import TRAIL_SEGMENTS, LabScene, display_name, model_color
 from .session import SPEEDS, Session, noise_bound
+from .stability import StabilityPanel
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
 REPLAY_DIR = STATIC_DIR / "replays"
@@ -117,6 +118,7 @@ class Lab:
             self.tx_rate = gui.add_text("Solver steps/s", "0", disabled=True)
             self.tx_rtf = gui.add_text("Real-time factor", "0", disabled=True)
             self.md_runs = gui.add_markdown("")
+        self.stability = StabilityPanel(gui)
         with gui.add_folder("Export", expand_by_default=False):
             for kind, text in (("csv", "Download data (CSV)"), ("npz", "Download data (NPZ)"),
                                ("png", "Download figures (PNG)")):
@@ -216,6 +218,7 @@ class Lab:
         if tuple(self.dd_joint_model.options) != tuple(s.models):
             self.dd_joint_model.options = tuple(s.models)
         self.controls.show_auto(s.config)
+        self.stability.update(s.config, s.models[0])
         key = (s.robot.name, tuple(s.models))
         if key != self._scene_key:  # a new set of arms: place them and frame the camera
             self._scene_key = key
