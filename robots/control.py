@@ -36,7 +36,9 @@ import pinocchio as pin
 
 import solvers
 from solvers import Stepper, make_noise
+from solvers.exact import daqp_error
 
+from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig
 from .guard import apply_command
 from .kinematic_qp import KinematicQP
@@ -63,9 +65,13 @@ class Experiment:
 
     One pinocchio ``Data`` per experiment (``self.data``), shared with its KinematicQP; the Robot
     (possibly shared by several experiments) holds none.
+
+    ``fused=True`` (default): each step is one Pinocchio call and one compiled call
+    (``robots.fused``); ``fused=False``: the reference path, the same step in Python around
+    ``KinematicQP.update`` and ``Stepper.step`` (tests check both give the same trajectory).
     """
 
-    def __init__(self, config: ExperimentConfig | None = None, robot=None):
+    def __init__(self, config: ExperimentConfig | None = None, robot=None, *, fused: bool = True):
         self.config = cfg = (config if config is not None else ExperimentConfig()).validate()
         if robot is None:
             robot = load_robot(cfg.robot, offline=cfg.offline)
@@ -88,12 +94,36 @@ class Experiment:
         self.noise = make_noise(cfg.noise, cfg.noise_amplitude)
         self.stepper = Stepper(cfg.model, self.kqp.dims, cfg.dt, cfg.model_params(), self.noise, cfg.seed)
         self.reach_margin = self._reach_margin()
-        self.q = np.zeros(n)
-        self.qdot = np.zeros(n)
-        self._q_prev = np.zeros(n)
-        # the recording buffers of run() (t, q, q̇, w, p, residual, σ_min), else None (no history kept)
-        self._rec: tuple[np.ndarray, ...] | None = None
+        # the loop state (robots.fused.loop_state): q, q_prev, the applied q̇, the limits, the readouts
+        ls = self._ls = F.loop_state(n)
+        o = F.L_HEADER
+        self.q, self._q_prev, self.qdot = ls[o:o + n], ls[o + n:o + 2 * n], ls[o + 2 * n:o + 3 * n]
+        ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n] = self.q_lower, self.q_upper
+        kind, family, kkt = self.stepper._call
+        for slot, value in ((F.L_DT, cfg.dt), (F.L_GUARD, cfg.guard), (F.L_ABORT, cfg.abort_error),
+                            (F.L_LIMIT_TOL, cfg.limit_tolerance), (F.L_STOP_ON_LIMIT, cfg.stop_on_limit),
+                            (F.L_SINGULAR, cfg.singular_threshold), (F.L_HARD, cfg.task == "hard"),
+                            (F.L_KIND, kind), (F.L_FAMILY, family), (F.L_KKT, kkt), (F.L_STEPS, cfg.steps)):
+            ls[slot] = float(value)
+        # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
+        self._rec: np.ndarray | None = None
+        self._no_rec = np.zeros((1, F.record_columns(n)))
+        use = fused and F.supported(self.stepper)
+        self._fused = F.FusedLoop(self.kqp, self.stepper, ls, self._no_rec) if use else None
         self.reset()
+
+    # the readouts live in the loop state (shared with the compiled step)
+    def _slot(i, kind=float, doc=""):  # noqa: N805 - a property factory used in the class body
+        return property(lambda self: kind(self._ls[i]), lambda self, v: self._ls.__setitem__(i, v), doc=doc)
+
+    k = _slot(F.L_K, int, "steps taken")
+    residual = _slot(F.L_RESIDUAL, doc="‖ε(y_k, t_k)‖ of the last step")
+    sigma_min = _slot(F.L_SIGMA, doc="σ_min(J(q_k)) of the last snapshot")
+    limit_violation = _slot(F.L_VIOLATION, doc="max joint-limit violation so far [rad]")
+    guard_active = _slot(F.L_ACTIVE, bool, "the guard changed the last command")
+    guard_steps = _slot(F.L_GUARD_STEPS, int, "steps in which the guard changed the command")
+    max_unguarded_qdot = _slot(F.L_XMAX, doc="max |x| of the controller's own command so far")
+    del _slot
 
     @staticmethod
     def _limits(cfg: ExperimentConfig, robot, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -221,6 +251,31 @@ class Experiment:
 
     def step(self) -> None:
         """One dt: snapshot from (q, x, t) → stepper.step → q += dt·u. Does nothing once finished."""
+        if self._fused is not None:
+            self.step_many(1)
+        else:
+            self._step_reference()
+
+    def _model_failed(self, exc: solvers.SolverError) -> None:
+        """The status of a failed model step (the stepper raised ``exc``)."""
+        if self.config.model == "qp":
+            self._fail("infeasible", f"{exc}; the path needs more than the joint-velocity bounds allow "
+                                     f"(too fast or out of reach)")
+        elif isinstance(exc, solvers.SingularMatrixError):
+            self._fail("singular", str(exc))
+        else:
+            self._fail("diverged", str(exc))
+
+    def _singular_pose(self, t: float, sig: float) -> None:
+        self._fail("singular", f"singular pose at t = {t:.4g} s: σ_min(J) = {sig:.3g} < singular_threshold "
+                               f"= {self.config.singular_threshold:g}; the path may be out of reach")
+
+    def _lost_track(self, e: float, t: float) -> None:
+        self._fail("diverged", f"tracking error {e:.3g} m > abort_error = {self.config.abort_error:g} m at t = "
+                               f"{t:.4g} s: the path is too fast for the joint-velocity bounds or out of reach")
+
+    def _step_reference(self) -> None:
+        """The reference step (fused=False): the same step in Python, part by part."""
         if self.status != "running":
             return
         cfg = self.config
@@ -230,19 +285,12 @@ class Experiment:
         snap = self.kqp.update(self.q, st.y[:n], t)
         self.sigma_min = sig = self.kqp.sigma_min
         if sig < cfg.singular_threshold and cfg.task == "hard":
-            self._fail("singular", f"singular pose at t = {t:.4g} s: σ_min(J) = {sig:.3g} < singular_threshold "
-                                   f"= {cfg.singular_threshold:g}; the path may be out of reach")
+            self._singular_pose(t, sig)
             return
         try:
             self.residual = st.step(snap, t)
         except solvers.SolverError as exc:
-            if cfg.model == "qp":
-                self._fail("infeasible", f"{exc}; the path needs more than the joint-velocity bounds allow "
-                                         f"(too fast or out of reach)")
-            elif isinstance(exc, solvers.SingularMatrixError):
-                self._fail("singular", str(exc))
-            else:
-                self._fail("diverged", str(exc))
+            self._model_failed(exc)
             return
         x = st.y_prev[:n]  # == st.applied[:n], the controller's q̇
         ok, viol, active, xmax = apply_command(self.q, self._q_prev, x, self.qdot, snap.d, cfg.dt,
@@ -263,8 +311,7 @@ class Experiment:
         err = self.kqp.w - self.kqp.p
         e = math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2])
         if not e <= cfg.abort_error:
-            self._fail("diverged", f"tracking error {e:.3g} m > abort_error = {cfg.abort_error:g} m at t = "
-                                   f"{t:.4g} s: the path is too fast for the joint-velocity bounds or out of reach")
+            self._lost_track(e, t)
             return
         if viol > cfg.limit_tolerance and cfg.stop_on_limit:
             self._fail("limit", self._limit_message())
@@ -294,38 +341,66 @@ class Experiment:
             self.message = f"reached T = {self.config.duration:g} s"
 
     def _record(self, k: int, q: np.ndarray, u: np.ndarray | None) -> None:
+        """Row k of the recording (the layout of robots.fused.record_columns)."""
         assert self._rec is not None
-        t, qs, qd, w, p, res, sig = self._rec
-        t[k] = k * self.config.dt
-        qs[k] = q
-        qd[k] = np.nan if u is None else u
-        w[k] = self.kqp.w
-        p[k] = self.kqp.p
-        res[k] = self.residual
-        sig[k] = self.sigma_min
+        n, row = self.n, self._rec[k]
+        row[0] = k * self.config.dt
+        row[1:1 + n] = q
+        row[1 + n:1 + 2 * n] = np.nan if u is None else u
+        row[1 + 2 * n:4 + 2 * n] = self.kqp.w
+        row[4 + 2 * n:7 + 2 * n] = self.kqp.p
+        row[7 + 2 * n], row[8 + 2 * n] = self.residual, self.sigma_min
 
     def step_many(self, n: int) -> int:
         """Up to n steps; stops when finished. Returns the number of steps taken."""
         k0 = self.k
-        for _ in range(int(n)):
-            if self.status != "running":
-                break
-            self.step()
+        fl = self._fused
+        if fl is None:
+            for _ in range(int(n)):
+                if self.status != "running":
+                    break
+                self._step_reference()
+            return self.k - k0
+        todo = int(n)
+        while todo > 0 and self.status == "running":
+            taken, code, model_steps = fl.run(todo)
+            self.stepper.k += model_steps
+            todo -= taken
+            if code != F.GO:
+                self._stopped(code)
         return self.k - k0
+
+    def _stopped(self, code: int) -> None:
+        """A fused step ended with ``code``: the status and message the reference path gives."""
+        t, st = self.k * self.config.dt, self.stepper
+        if code == F.STOP_SINGULAR_POSE:
+            self._singular_pose(t, self.sigma_min)
+        elif code == F.STOP_MODEL:
+            status = int(self._ls[F.L_MODEL_STATUS])
+            try:
+                if st._qp is not None:  # daqp's exit flag (0: the snapshot did not fit)
+                    raise st.qp_failure(daqp_error(status) if status else ValueError("mismatched shapes"), t)
+                st._fail(status, t, self.kqp.snap)
+            except solvers.SolverError as exc:
+                self._model_failed(exc)
+        elif code == F.STOP_NONFINITE_Q:
+            self._fail("diverged", f"{self.config.model}: q̇ non-finite at t = {t:.4g} s")
+        elif code == F.STOP_ABORT:
+            self._lost_track(float(self._ls[F.L_ERROR]), t - self.config.dt)
+        elif code == F.STOP_LIMIT:
+            self._fail("limit", self._limit_message())
+        elif code == F.STOP_END:
+            self._finish()
 
     def run(self, progress: bool = False) -> ExperimentResult:
         """Reset and run to T (or failure), recording every sample."""
         self.reset()
         K = self.config.steps
         n = self.n
-        t = np.full(K + 1, np.nan)
-        q = np.full((K + 1, n), np.nan)
-        qd = np.full((K + 1, n), np.nan)
-        w = np.full((K + 1, 3), np.nan)
-        p = np.full((K + 1, 3), np.nan)
-        res = np.full(K + 1, np.nan)
-        sig = np.full(K + 1, np.nan)
-        self._rec = (t, q, qd, w, p, res, sig)
+        rec = self._rec = np.full((K + 1, F.record_columns(n)), np.nan)
+        if self._fused is not None:
+            self._fused.rec = rec
+            self._ls[F.L_RECORD] = 1.0
         bar = None
         if progress:
             from tqdm import tqdm
@@ -340,7 +415,12 @@ class Experiment:
                     bar.update(taken)
         finally:
             self._rec = None
+            self._ls[F.L_RECORD] = 0.0
+            if self._fused is not None:
+                self._fused.rec = self._no_rec
         wall = time.perf_counter() - tic
         if bar is not None:
             bar.close()
-        return ExperimentResult.from_arrays(self, t, q, qd, w, p, res, sig, wall)
+        cols = np.split(rec, np.cumsum((1, n, n, 3, 3, 1)), axis=1)
+        t, q, qd, w, p, res, sig = (np.ascontiguousarray(c) for c in cols)
+        return ExperimentResult.from_arrays(self, t[:, 0], q, qd, w, p, res[:, 0], sig[:, 0], wall)

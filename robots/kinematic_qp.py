@@ -54,6 +54,8 @@ from numba import njit
 
 from solvers import Snapshot
 
+from .paths import PRM_SIZE
+
 LIMIT_CENTERS = ("paper", "midpoint")
 TASKS = ("hard", "soft")  # eq. (26) (the paper) / with the slack of the module docstring (ours)
 
@@ -150,6 +152,27 @@ def _assemble(q, x, q0, iota, J6, dJ6, p, w, wd, wdd, kp, vmin, vmax, xi1, xi2, 
     return tr + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
+# The KinematicQP workspace: one float64 vector holding everything the compiled robot step
+# (robots.fused) reads or writes, so that step takes one array instead of thirty. A header of
+# scalars, then the offset table of the segments below, then the segments themselves.
+(K_N, K_NX, K_IOTA, K_KP, K_PATH, K_SIGMA, K_HEADER) = range(7)
+SEGMENTS = ("q0", "vmin", "vmax", "xi1", "xi2", "xi3", "xi4", "support", "frame", "path", "w", "wd", "wdd",
+            "p", "J", "dJ", "H", "rho", "A", "b", "C", "d", "dH", "drho", "dA", "db", "dC", "dd")
+SEG = {name: i for i, name in enumerate(SEGMENTS)}
+
+
+def _segment_sizes(n: int, nx: int) -> tuple[int, ...]:
+    sizes = {"frame": 3, "path": PRM_SIZE, "w": 3, "wd": 3, "wdd": 3, "p": 3, "J": 3 * n, "dJ": 3 * n,
+             "H": nx * nx, "rho": nx, "A": 3 * nx, "b": 3, "C": 2 * n * nx, "d": 2 * n, "dH": nx * nx,
+             "drho": nx, "dA": 3 * nx, "db": 3, "dC": 2 * n * nx, "dd": 2 * n}
+    return tuple(sizes.get(name, n) for name in SEGMENTS)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def seg(ws, i):
+    """Segment i (an index of SEGMENTS) of a KinematicQP workspace, as a 1-D view."""
+    return ws[int(ws[K_HEADER + i]):int(ws[K_HEADER + i + 1])]
+
 class KinematicQP:
     """Builds the eq. (26)–(27) Snapshot from (q, q̇, t) into ONE preallocated solvers.Snapshot.
 
@@ -184,37 +207,71 @@ class KinematicQP:
         self.frame_id = int(ee_frame_id)
         self.path = path
         self.n = n
-        self.q0 = np.array(q0, dtype=np.float64).reshape(n)
+        nx = n + 3 if task == "soft" else n  # decision variables: q̇, and the slack s of the soft task
+        self.nx = nx
+        sizes = _segment_sizes(n, nx)
+        offs = np.cumsum((K_HEADER + len(SEGMENTS) + 1, *sizes))
+        ws = self.ws = np.zeros(int(offs[-1]))
+        ws[K_HEADER:K_HEADER + len(SEGMENTS) + 1] = offs
+        ws[K_N], ws[K_NX] = n, nx
+        shapes = {"H": (nx, nx), "A": (3, nx), "C": (2 * n, nx), "dH": (nx, nx), "dA": (3, nx),
+                  "dC": (2 * n, nx), "J": (3, n), "dJ": (3, n)}
+        v = {name: ws[offs[i]:offs[i + 1]].reshape(shapes.get(name, (sizes[i],)))
+             for i, name in enumerate(SEGMENTS)}
+        self._v = v
+        v["q0"][:] = np.asarray(q0, dtype=np.float64).reshape(n)
+        self.q0 = v["q0"]
         self.q_lower = np.array(q_lower, dtype=np.float64).reshape(n)
         self.q_upper = np.array(q_upper, dtype=np.float64).reshape(n)
-        vmax = np.broadcast_to(np.asarray(qdot_max, dtype=np.float64), (n,)).copy()
+        vmax = np.broadcast_to(np.asarray(qdot_max, dtype=np.float64), (n,))
         if not np.all(vmax > 0):
             raise ValueError(f"qdot_max must be > 0 rad/s, got {qdot_max}")
         if not (iota >= 0 and math.isfinite(iota)):
             raise ValueError(f"iota must be ≥ 0, got {iota}")
         if not (kp >= 0 and math.isfinite(kp)):
             raise ValueError(f"kp must be ≥ 0, got {kp}")
-        self.vmax, self.vmin = vmax, -vmax
+        v["vmax"][:] = vmax
+        v["vmin"][:] = -vmax
+        self.vmax, self.vmin = v["vmax"], v["vmin"]
         self.iota, self.kp = float(iota), float(kp)
-        self.xi1, self.xi2, self.xi3, self.xi4 = smoothing_zones(self.q_lower, self.q_upper, kappa1, kappa2,
-                                                                 limit_center)
-        nx = n + 3 if task == "soft" else n  # decision variables: q̇, and the slack s of the soft task
-        self.nx = nx
-        H = np.eye(nx)
-        H[n:, n:] *= self.task_weight
-        A = np.zeros((3, nx))
+        ws[K_IOTA], ws[K_KP] = self.iota, self.kp
+        for name, arr in zip(("xi1", "xi2", "xi3", "xi4"), smoothing_zones(self.q_lower, self.q_upper, kappa1,
+                                                                           kappa2, limit_center), strict=True):
+            v[name][:] = arr
+        self.xi1, self.xi2, self.xi3, self.xi4 = v["xi1"], v["xi2"], v["xi3"], v["xi4"]
+        # the end-effector frame: its parent joint's placement (Pinocchio's oMi) times this offset;
+        # ``support`` flags the velocity indices of the joints that move the frame (the J columns)
+        frame = model.frames[self.frame_id]
+        self.parent_joint = int(frame.parentJoint)
+        v["frame"][:] = frame.placement.translation
+        for j in model.supports[self.parent_joint]:
+            if j > 0:
+                jm = model.joints[j]
+                v["support"][jm.idx_v:jm.idx_v + jm.nv] = 1.0
+        code = getattr(path, "code", -1)
+        prm = getattr(path, "prm", None)
+        ws[K_PATH] = code
+        if prm is not None:
+            v["path"][:] = prm
+        v["H"][:] = np.eye(nx)
+        v["H"][n:, n:] *= self.task_weight
         if task == "soft":
-            A[:, n:] = -np.eye(3)  # the slack block (constant; _assemble fills A[:, :n])
-        C = np.zeros((2 * n, nx))
-        C[:, :n] = np.vstack([np.eye(n), -np.eye(n)])
-        self.snap = Snapshot(
-            H=H, rho=np.zeros(nx), A=A, b=np.zeros(3), C=C, d=np.zeros(2 * n),
-            dH=np.zeros((nx, nx)), drho=np.zeros(nx), dA=np.zeros((3, nx)), db=np.zeros(3),
-            dC=np.zeros((2 * n, nx)), dd=np.zeros(2 * n))
-        self.w, self.wd, self.wdd = np.zeros(3), np.zeros(3), np.zeros(3)
-        self.p = np.zeros(3)  # f(q): end-effector position of the last update
-        self.sigma_min = 0.0  # σ_min(J) of the last update
+            v["A"][:, n:] = -np.eye(3)  # the slack block (constant; _assemble fills A[:, :n])
+        v["C"][:, :n] = np.vstack([np.eye(n), -np.eye(n)])
+        self.snap = Snapshot(**{name: v[name] for name in ("H", "rho", "A", "b", "C", "d", "dH", "drho", "dA",
+                                                             "db", "dC", "dd")})
+        self.w, self.wd, self.wdd = v["w"], v["wd"], v["wdd"]
+        self.p = v["p"]  # f(q): end-effector position of the last update
         self._lwa = pin.LOCAL_WORLD_ALIGNED
+
+    @property
+    def sigma_min(self) -> float:
+        """σ_min(J) of the last update."""
+        return float(self.ws[K_SIGMA])
+
+    @sigma_min.setter
+    def sigma_min(self, value: float) -> None:
+        self.ws[K_SIGMA] = value
 
     @property
     def dims(self) -> tuple[int, int, int]:

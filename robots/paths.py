@@ -9,7 +9,9 @@ with the paper's c = 1 and o = 0. The scale c (``path_scale``) and the offset o 
 at t = 0, ``target_offset`` along z) are ours, for the scenarios of ``robots.scenarios``.
 
 The registry: every path class is registered with ``@register`` under its ``name``; ``PATHS`` and
-:func:`make_path` derive from it (a new path is one registered class).
+:func:`make_path` derive from it. A path's equations are its branch of the compiled
+:func:`shape_kernel` (one home, evaluated by the Python classes and by the fused robot step alike),
+so a new path is one registered class (its ``code`` and ``shape_params``) plus one branch there.
 
 * ``heart``      eq. (28): s = a(2 sin θ − sin 2θ,  2 cos θ − cos 2θ − 1),  θ = 2πt/T
 * ``lissajous``  eq. (29): s = (A sin(2πa t/T + δ),  B sin(2πb t/T)),  A = B = 0.06 m, a = 3, b = 2, δ = π/2
@@ -36,6 +38,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 # eq. (29) and (30) constants (given by the paper)
 LISSAJOUS_A = 0.06
@@ -46,6 +49,69 @@ LISSAJOUS_DELTA = math.pi / 2
 PLUM_R = 0.1
 PLUM_N = 5
 
+# The path kernel: every registered path's shape s(t) is one branch of ``shape_kernel``, so the
+# compiled robot step (robots.fused) evaluates w, ẇ, ẅ without Python. A path is ``code`` and its
+# parameter vector ``prm`` = [T, c, origin (3), shape parameters (PRM_SHAPE…)].
+HEART, LISSAJOUS, FIVE_PETAL, REACH = 0, 1, 2, 3
+PRM_PERIOD, PRM_SCALE, PRM_ORIGIN, PRM_SHAPE, PRM_SIZE = 0, 1, 2, 5, 8
+
+
+@njit(cache=True, nogil=True)
+def shape_kernel(code, prm, t):
+    """(s_x, s_y, ṡ_x, ṡ_y, s̈_x, s̈_y) at t of path ``code`` (the equations of the classes below)."""
+    T = prm[PRM_PERIOD]
+    if code == HEART:  # eq. (28)
+        a = prm[PRM_SHAPE]
+        om = 2.0 * math.pi / T
+        th = om * t
+        s1, c1, s2, c2 = math.sin(th), math.cos(th), math.sin(2 * th), math.cos(2 * th)
+        return (a * (2 * s1 - s2), a * (2 * c1 - c2) - a,
+                a * om * (2 * c1 - 2 * c2), a * om * (-2 * s1 + 2 * s2),
+                a * om * om * (-2 * s1 + 4 * s2), a * om * om * (-2 * c1 + 4 * c2))
+    if code == LISSAJOUS:  # eq. (29)
+        wa = 2.0 * math.pi * LISSAJOUS_FA / T
+        wb = 2.0 * math.pi * LISSAJOUS_FB / T
+        pa, pb = wa * t + LISSAJOUS_DELTA, wb * t
+        A, B = LISSAJOUS_A, LISSAJOUS_B
+        return (A * math.sin(pa), B * math.sin(pb),
+                A * wa * math.cos(pa), B * wb * math.cos(pb),
+                -A * wa * wa * math.sin(pa), -B * wb * wb * math.sin(pb))
+    if code == FIVE_PETAL:  # eq. (30)
+        r, n = PLUM_R, PLUM_N
+        u = math.pi * t / (2.0 * T)
+        phi = 2.0 * math.pi * math.sin(u) ** 2
+        dphi = (math.pi ** 2 / T) * math.sin(2 * u)  # d/dt 2π sin²u = 2π sin 2u · π/(2T)
+        ddphi = (math.pi ** 3 / T ** 2) * math.cos(2 * u)
+        c1, s1, cn, sn = math.cos(phi), math.sin(phi), math.cos(n * phi), math.sin(n * phi)
+        dx_dphi, dy_dphi = r * (-s1 - sn), r * (c1 + cn)
+        d2x_dphi, d2y_dphi = r * (-c1 - n * cn), r * (-s1 - n * sn)
+        return (r * (c1 + cn / n), r * (s1 + sn / n),
+                dx_dphi * dphi, dy_dphi * dphi,
+                d2x_dphi * dphi * dphi + dx_dphi * ddphi, d2y_dphi * dphi * dphi + dy_dphi * ddphi)
+    # REACH (ours): s = L sin²(πt/T) û
+    length, ux, uy = prm[PRM_SHAPE], prm[PRM_SHAPE + 1], prm[PRM_SHAPE + 2]
+    om = math.pi / T
+    d = length * math.sin(om * t) ** 2
+    dd = length * om * math.sin(2.0 * om * t)
+    ddd = 2.0 * length * om * om * math.cos(2.0 * om * t)
+    return ux * d, uy * d, ux * dd, uy * dd, ux * ddd, uy * ddd
+
+
+@njit(cache=True, nogil=True)
+def path_eval(code, prm, t, w, wd, wdd):
+    """w(t), ẇ(t), ẅ(t) of path ``code`` into the (3,) arrays (see :meth:`Path.eval_into`)."""
+    sx, sy, dx, dy, ddx, ddy = shape_kernel(code, prm, t)
+    c = prm[PRM_SCALE]
+    w[0] = prm[PRM_ORIGIN] + c * sx
+    w[1] = prm[PRM_ORIGIN + 1] + c * sy
+    w[2] = prm[PRM_ORIGIN + 2]
+    wd[0] = c * dx
+    wd[1] = c * dy
+    wd[2] = 0.0
+    wdd[0] = c * ddx
+    wdd[1] = c * ddy
+    wdd[2] = 0.0
+
 
 class Path:
     """A planar closed path w(t) from p0 (see the module docstring). Subclasses give ``shape``.
@@ -55,6 +121,7 @@ class Path:
     """
 
     name = "path"
+    code = -1  # its branch of shape_kernel
     equation = ""
     paper = True  # one of the paper's paths (eq. 28–30); False: ours
     params: tuple[str, ...] = ()  # the shape parameters (ExperimentConfig fields) the path reads
@@ -74,28 +141,27 @@ class Path:
         self.period = float(period)
         self.scale = float(scale)
         self.offset = off
+        # the kernel's parameter vector (see shape_kernel): [T, c, origin, shape parameters]
+        self.prm = np.zeros(PRM_SIZE)
+        self.prm[PRM_PERIOD], self.prm[PRM_SCALE] = self.period, self.scale
+        shape_prm = self.shape_params()
+        self.prm[PRM_SHAPE:PRM_SHAPE + len(shape_prm)] = shape_prm
         sx, sy = self.shape(0.0)[:2]
         c = self.scale
         self._origin = (self.p0[0] + off[0] - c * sx, self.p0[1] + off[1] - c * sy, self.p0[2] + off[2])
+        self.prm[PRM_ORIGIN:PRM_ORIGIN + 3] = self._origin
+
+    def shape_params(self) -> tuple[float, ...]:
+        """The shape parameters the kernel reads at prm[PRM_SHAPE:] (at most 3)."""
+        return ()
 
     def shape(self, t: float) -> tuple[float, float, float, float, float, float]:
-        """(s_x, s_y, ṡ_x, ṡ_y, s̈_x, s̈_y) at t."""
-        raise NotImplementedError
+        """(s_x, s_y, ṡ_x, ṡ_y, s̈_x, s̈_y) at t (the class's branch of :func:`shape_kernel`)."""
+        return shape_kernel(self.code, self.prm, t)
 
     def eval_into(self, t: float, w: np.ndarray, wd: np.ndarray, wdd: np.ndarray) -> None:
         """Write w(t), ẇ(t), ẅ(t) into the given (3,) arrays (no allocation)."""
-        sx, sy, dx, dy, ddx, ddy = self.shape(t)
-        ox, oy, oz = self._origin
-        c = self.scale
-        w[0] = ox + c * sx
-        w[1] = oy + c * sy
-        w[2] = oz
-        wd[0] = c * dx
-        wd[1] = c * dy
-        wd[2] = 0.0
-        wdd[0] = c * ddx
-        wdd[1] = c * ddy
-        wdd[2] = 0.0
+        path_eval(self.code, self.prm, float(t), w, wd, wdd)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(w, ẇ, ẅ) at t as fresh arrays."""
@@ -128,6 +194,7 @@ class Heart(Path):
     """Eq. (28): x = a(2 sin θ − sin 2θ), y = a(2 cos θ − cos 2θ) − a, θ = 2πt/T."""
 
     name = "heart"
+    code = HEART
     equation = "eq. (28)"
     params = ("heart_scale",)
 
@@ -137,14 +204,8 @@ class Heart(Path):
         self.a = float(heart_scale)
         super().__init__(p0, period, **kw)
 
-    def shape(self, t):
-        a = self.a
-        om = 2.0 * math.pi / self.period
-        th = om * t
-        s1, c1, s2, c2 = math.sin(th), math.cos(th), math.sin(2 * th), math.cos(2 * th)
-        return (a * (2 * s1 - s2), a * (2 * c1 - c2) - a,
-                a * om * (2 * c1 - 2 * c2), a * om * (-2 * s1 + 2 * s2),
-                a * om * om * (-2 * s1 + 4 * s2), a * om * om * (-2 * c1 + 4 * c2))
+    def shape_params(self):
+        return (self.a,)
 
 
 @register
@@ -152,16 +213,8 @@ class Lissajous(Path):
     """Eq. (29): x = A sin(2πa t/T + δ), y = B sin(2πb t/T)."""
 
     name = "lissajous"
+    code = LISSAJOUS
     equation = "eq. (29)"
-
-    def shape(self, t):
-        wa = 2.0 * math.pi * LISSAJOUS_FA / self.period
-        wb = 2.0 * math.pi * LISSAJOUS_FB / self.period
-        pa, pb = wa * t + LISSAJOUS_DELTA, wb * t
-        A, B = LISSAJOUS_A, LISSAJOUS_B
-        return (A * math.sin(pa), B * math.sin(pb),
-                A * wa * math.cos(pa), B * wb * math.cos(pb),
-                -A * wa * wa * math.sin(pa), -B * wb * wb * math.sin(pb))
 
 
 @register
@@ -169,20 +222,8 @@ class FivePetal(Path):
     """Eq. (30): x = r(cos φ + cos(nφ)/n), y = r(sin φ + sin(nφ)/n), φ = 2π sin²(πt/(2T))."""
 
     name = "five-petal"
+    code = FIVE_PETAL
     equation = "eq. (30)"
-
-    def shape(self, t):
-        r, n, T = PLUM_R, PLUM_N, self.period
-        u = math.pi * t / (2.0 * T)
-        phi = 2.0 * math.pi * math.sin(u) ** 2
-        dphi = (math.pi ** 2 / T) * math.sin(2 * u)  # d/dt 2π sin²u = 2π sin 2u · π/(2T)
-        ddphi = (math.pi ** 3 / T ** 2) * math.cos(2 * u)
-        c1, s1, cn, sn = math.cos(phi), math.sin(phi), math.cos(n * phi), math.sin(n * phi)
-        dx_dphi, dy_dphi = r * (-s1 - sn), r * (c1 + cn)
-        d2x_dphi, d2y_dphi = r * (-c1 - n * cn), r * (-s1 - n * sn)
-        return (r * (c1 + cn / n), r * (s1 + sn / n),
-                dx_dphi * dphi, dy_dphi * dphi,
-                d2x_dphi * dphi * dphi + dx_dphi * ddphi, d2y_dphi * dphi * dphi + dy_dphi * ddphi)
 
 
 @register
@@ -190,6 +231,7 @@ class Reach(Path):
     """Ours: s = L sin²(πt/T) û, out along the horizontal direction û from the base axis to p0 and back."""
 
     name = "reach"
+    code = REACH
     equation = "ours (not in the paper)"
     paper = False
     params = ("reach_radius",)
@@ -204,13 +246,8 @@ class Reach(Path):
         self.length = float(reach_radius) - r0
         super().__init__(p0, period, **kw)
 
-    def shape(self, t):
-        om = math.pi / self.period
-        d = self.length * math.sin(om * t) ** 2
-        dd = self.length * om * math.sin(2.0 * om * t)
-        ddd = 2.0 * self.length * om * om * math.cos(2.0 * om * t)
-        ux, uy = self.u
-        return ux * d, uy * d, ux * dd, uy * dd, ux * ddd, uy * ddd
+    def shape_params(self):
+        return (self.length, self.u[0], self.u[1])
 
 
 PATHS: tuple[str, ...] = tuple(_REGISTRY)

@@ -25,16 +25,20 @@ import numpy as np
 import quadprog
 from numba import njit
 
+from .daqp_direct import DirectDaqp, available
+from .daqp_direct import solve as direct_solve
 from .tvqp import Snapshot
 
 QP_SOLVERS = ("daqp", "quadprog")
 DAQP_SETTINGS = {"primal_tol": 1e-10, "eps_prox": 0.0}
+_PRIMAL_TOL, _EPS_PROX = DAQP_SETTINGS["primal_tol"], DAQP_SETTINGS["eps_prox"]
+_daqp_solve = daqp.solve
 _DAQP_EXIT = {-1: "infeasible constraints", -2: "cycling", -3: "unbounded", -4: "iteration limit",
               -5: "H is not positive definite", -6: "overdetermined initial active set"}
 
 
 @njit(cache=True)
-def _pack_daqp(H, rho, A, b, C, d, Ad, bu, bl):
+def pack_daqp(H, rho, A, b, C, d, Ad, bu, bl):
     """Ad = [A; C], bu = [b; d], bl[:m] = b (bl[m:] stays −∞). False if a shape does not fit."""
     m, n = A.shape
     p = C.shape[0]
@@ -57,11 +61,17 @@ class QPError(ValueError):
     """The snapshot's QP has no solution (inconsistent constraints) or H is not positive definite."""
 
 
+def daqp_error(flag: int) -> QPError:
+    """The QPError of daqp's exit flag ``flag`` (≠ 1)."""
+    return QPError(f"QP has no solution: daqp exit flag {flag} ({_DAQP_EXIT.get(flag, 'not solved')})")
+
+
 class QPSolver:
     """A per-step QP solver for snapshots of fixed dims, with its buffers allocated once.
 
     ``solve(snap)`` returns y* = [x*; φ*; ψ*] in a buffer owned by the solver (copy to keep);
-    ``solve_parts(snap)`` returns (x*, [φ*; ψ*]) as the solver gave them (no packing).
+    ``solve_parts(snap)`` returns (x*, [φ*; ψ*]) as the solver gave them (no packing; with daqp's
+    direct path, buffers owned by the solver, overwritten by the next solve).
     """
 
     def __init__(self, dims: tuple[int, int, int], solver: str = "daqp"):
@@ -71,11 +81,17 @@ class QPSolver:
         self.dims = (n, m, p)
         self.solver = solver
         self.y = np.zeros(n + m + p)
-        self._A = np.zeros((m + p, n))
-        self._bu = np.zeros(m + p)
-        self._bl = np.full(m + p, -1e30)  # daqp's "−∞"
-        self._sense = np.zeros(m + p, dtype=np.int32)
-        self._sense[:m] = 5  # equality rows
+        # daqp's C entry point called from compiled code where verified (solvers.daqp_direct), else
+        # the binding daqp.solve: the same buffers, the same results bit for bit
+        self.direct = DirectDaqp(n, m, p, _PRIMAL_TOL, _EPS_PROX) if solver == "daqp" and available() else None
+        if self.direct is not None:
+            self._A, self._bu, self._bl, self._sense = self.direct.A, self.direct.bu, self.direct.bl, self.direct.sense
+        else:
+            self._A = np.zeros((m + p, n))
+            self._bu = np.zeros(m + p)
+            self._bl = np.full(m + p, -1e30)  # daqp's "−∞"
+            self._sense = np.zeros(m + p, dtype=np.int32)
+            self._sense[:m] = 5  # equality rows
         self._solve = self._daqp if solver == "daqp" else self._quadprog
 
     def solve(self, snap: Snapshot) -> np.ndarray:
@@ -92,14 +108,27 @@ class QPSolver:
         return ValueError(f"mismatched shapes: snapshot dims {snap.dims}, solver dims {self.dims}")
 
     def _daqp(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
-        A, bu, bl = self._A, self._bu, self._bl
-        if not _pack_daqp(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, A, bu, bl):
+        if not pack_daqp(snap.H, snap.rho, snap.A, snap.b, snap.C, snap.d, self._A, self._bu, self._bl):
             raise self._mismatch(snap)
-        x, _, flag, info = daqp.solve(snap.H, snap.rho, A, bu, bl, self._sense, **DAQP_SETTINGS)
+        return self.solve_packed(snap.H, snap.rho)
+
+    def solve_packed(self, H: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """daqp on the constraint buffers ``_A``, ``_bu``, ``_bl`` as :func:`pack_daqp` filled them.
+
+        For a caller that packs them in its own compiled code (the fused robot step): (x*, [φ*; ψ*]).
+        """
+        direct = self.direct
+        if direct is not None:
+            direct.bind(H, rho)
+            flag = direct_solve(direct.handle)
+            x, lam = direct.x, direct.lam
+        else:
+            x, _, flag, info = _daqp_solve(H, rho, self._A, self._bu, self._bl, self._sense,
+                                           primal_tol=_PRIMAL_TOL, eps_prox=_EPS_PROX)
+            lam = info["lam"]
         if flag != 1:
-            raise QPError(f"QP has no solution: daqp exit flag {flag} "
-                          f"({_DAQP_EXIT.get(flag, 'not solved')})")
-        return x, info["lam"]
+            raise daqp_error(flag)
+        return x, lam
 
     def _quadprog(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         n, m, p = self.dims

@@ -187,16 +187,20 @@ class Stepper:
         try:
             return self._qp.solve(snap)
         except QPError as exc:
-            raise SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k) from exc
+            raise self.qp_failure(exc, t) from exc
 
     def _exact_step(self, snap: Snapshot, t: float) -> float:
         assert self._qp is not None
         try:
             x, lam = self._qp.solve_parts(snap)
         except QPError as exc:
-            raise SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k) from exc
+            raise self.qp_failure(exc, t) from exc
         s = snap
         return _k.qp_finish(s.H, s.rho, s.A, s.b, s.C, s.d, x, lam, self._ws)
+
+    def qp_failure(self, exc: Exception, t: float) -> SingularMatrixError:
+        """The error of a ``qp`` step whose QP has no solution (``exc``: the QPError) at t."""
+        return SingularMatrixError(f"qp failed at t = {t:.6g} s (step {self.k}): {exc}", "qp", t, self.k)
 
     def _fail(self, status: int, t: float, snap: Snapshot):
         if status == _k.SHAPE:
