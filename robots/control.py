@@ -28,7 +28,6 @@ A velocity beyond q̇_max is flagged in the summary (``qdot_bound_exceeded``), n
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -40,10 +39,11 @@ from solvers.exact import daqp_error
 
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig
-from .guard import apply_command
 from .kinematic_qp import KinematicQP
 from .loading import load_robot
 from .paths import make_path
+from .pose import joint_limits, reach_margin, start_pose
+from .reference import reference_step
 from .results import ExperimentResult
 
 __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOINT_LIMIT_PRESETS",
@@ -80,8 +80,8 @@ class Experiment:
         self.robot = robot
         n = robot.model.nv
         self.n = n
-        self.q_lower, self.q_upper = self._limits(cfg, robot, n)
-        self.q0 = self._start_pose(cfg, robot, n)
+        self.q_lower, self.q_upper = joint_limits(cfg, robot, n)
+        self.q0 = start_pose(cfg, robot, self.q_lower, self.q_upper)
         self.data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, self.data, self.q0)
         self.p0 = self.data.oMf[robot.ee_frame_id].translation.copy()
@@ -93,12 +93,13 @@ class Experiment:
                                cfg.task, cfg.task_weight, self.data)
         self.noise = make_noise(cfg.noise, cfg.noise_amplitude)
         self.stepper = Stepper(cfg.model, self.kqp.dims, cfg.dt, cfg.model_params(), self.noise, cfg.seed)
-        self.reach_margin = self._reach_margin()
+        self.reach_margin = reach_margin(robot.model, self.data, robot.ee_frame_id, self.q0, self.path)
         # the loop state (robots.fused.loop_state): q, q_prev, the applied q̇, the limits, the readouts
         ls = self._ls = F.loop_state(n)
         o = F.L_HEADER
         self.q, self._q_prev, self.qdot = ls[o:o + n], ls[o + n:o + 2 * n], ls[o + 2 * n:o + 3 * n]
         ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n] = self.q_lower, self.q_upper
+        self.q_lower, self.q_upper = ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n]  # views: one copy
         kind, family, kkt = self.stepper._call
         for slot, value in ((F.L_DT, cfg.dt), (F.L_GUARD, cfg.guard), (F.L_ABORT, cfg.abort_error),
                             (F.L_LIMIT_TOL, cfg.limit_tolerance), (F.L_STOP_ON_LIMIT, cfg.stop_on_limit),
@@ -124,37 +125,6 @@ class Experiment:
     guard_steps = _slot(F.L_GUARD_STEPS, int, "steps in which the guard changed the command")
     max_unguarded_qdot = _slot(F.L_XMAX, doc="max |x| of the controller's own command so far")
     del _slot
-
-    @staticmethod
-    def _limits(cfg: ExperimentConfig, robot, n: int) -> tuple[np.ndarray, np.ndarray]:
-        if cfg.joint_limits == "paper":
-            if n != len(PAPER_Q_LOWER_DEG):
-                raise ValueError(
-                    f"joint_limits='paper' is §5.1's list for a 7-joint arm (the Rizon's range); robot "
-                    f"{robot.name} has {n} joints: use joint_limits='robot'")
-            return np.radians(PAPER_Q_LOWER_DEG), np.radians(PAPER_Q_UPPER_DEG)
-        return np.array(robot.q_lower, dtype=np.float64), np.array(robot.q_upper, dtype=np.float64)
-
-    def _start_pose(self, cfg: ExperimentConfig, robot, n: int) -> np.ndarray:
-        q0 = np.array(robot.q_home, dtype=np.float64)
-        lo, hi = self.q_lower, self.q_upper
-        if cfg.start_joint:
-            j = cfg.start_joint - 1
-            if j >= n:
-                raise ValueError(f"start_joint = {cfg.start_joint} but robot {robot.name} has {n} joints "
-                                 f"(valid: 0 … {n})")
-            if not cfg.start_margin < hi[j] - lo[j]:
-                raise ValueError(f"start_margin = {cfg.start_margin} rad must be < the range of joint "
-                                 f"{cfg.start_joint} ({hi[j] - lo[j]:.3f} rad)")
-            q0[j] = hi[j] - cfg.start_margin if cfg.start_side == "upper" else lo[j] + cfg.start_margin
-        bad = np.nonzero((q0 < lo) | (q0 > hi))[0]
-        if bad.size:
-            j = int(bad[0])
-            raise ValueError(
-                f"the start pose violates joint_limits={cfg.joint_limits!r}: joint {j + 1} "
-                f"({robot.joint_names[j]}) q0 = {math.degrees(q0[j]):.1f}° outside "
-                f"[{math.degrees(lo[j]):.1f}°, {math.degrees(hi[j]):.1f}°]; use joint_limits='robot'")
-        return q0
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -235,16 +205,6 @@ class Experiment:
         """(n,) min(q − q⁻, q⁺ − q) now [rad] (negative: beyond a limit)."""
         return np.minimum(self.q - self.q_lower, self.q_upper - self.q)
 
-    def _reach_margin(self) -> float:
-        """Arm reach (sum of joint-to-joint distances from joint 2 to the EE) − max path distance."""
-        model, data = self.robot.model, self.data
-        pin.framesForwardKinematics(model, data, self.q0)
-        origins = [data.oMi[j].translation.copy() for j in range(2, model.njoints)]
-        origins.append(data.oMf[self.robot.ee_frame_id].translation.copy())
-        reach = sum(float(np.linalg.norm(b - a)) for a, b in zip(origins[:-1], origins[1:], strict=True))
-        far = float(np.max(np.linalg.norm(self.path.points(400) - origins[0], axis=1)))
-        return reach - far
-
     # ------------------------------------------------------------------ stepping
     def _fail(self, status: str, message: str) -> None:
         self.status, self.message = status, message
@@ -254,7 +214,7 @@ class Experiment:
         if self._fused is not None:
             self.step_many(1)
         else:
-            self._step_reference()
+            reference_step(self)
 
     def _model_failed(self, exc: solvers.SolverError) -> None:
         """The status of a failed model step (the stepper raised ``exc``)."""
@@ -273,51 +233,6 @@ class Experiment:
     def _lost_track(self, e: float, t: float) -> None:
         self._fail("diverged", f"tracking error {e:.3g} m > abort_error = {self.config.abort_error:g} m at t = "
                                f"{t:.4g} s: the path is too fast for the joint-velocity bounds or out of reach")
-
-    def _step_reference(self) -> None:
-        """The reference step (fused=False): the same step in Python, part by part."""
-        if self.status != "running":
-            return
-        cfg = self.config
-        n = self.n
-        t = self.k * cfg.dt
-        st = self.stepper
-        snap = self.kqp.update(self.q, st.y[:n], t)
-        self.sigma_min = sig = self.kqp.sigma_min
-        if sig < cfg.singular_threshold and cfg.task == "hard":
-            self._singular_pose(t, sig)
-            return
-        try:
-            self.residual = st.step(snap, t)
-        except solvers.SolverError as exc:
-            self._model_failed(exc)
-            return
-        x = st.y_prev[:n]  # == st.applied[:n], the controller's q̇
-        ok, viol, active, xmax = apply_command(self.q, self._q_prev, x, self.qdot, snap.d, cfg.dt,
-                                               self.q_lower, self.q_upper, cfg.guard)
-        if not ok:
-            self._fail("diverged", f"{cfg.model}: q̇ non-finite at t = {t:.4g} s")
-            return
-        self.guard_active = active
-        if active:
-            self.guard_steps += 1
-        if xmax > self.max_unguarded_qdot:
-            self.max_unguarded_qdot = xmax
-        if self._rec is not None:
-            self._record(self.k, self._q_prev, self.qdot)
-        self.k += 1
-        if viol > self.limit_violation:
-            self.limit_violation = viol
-        err = self.kqp.w - self.kqp.p
-        e = math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2])
-        if not e <= cfg.abort_error:
-            self._lost_track(e, t)
-            return
-        if viol > cfg.limit_tolerance and cfg.stop_on_limit:
-            self._fail("limit", self._limit_message())
-            return
-        if self.k >= cfg.steps:
-            self._finish()
 
     def _limit_message(self) -> str:
         return (f"a joint left its limits (joint_limits={self.config.joint_limits!r}) by up to "
@@ -359,7 +274,7 @@ class Experiment:
             for _ in range(int(n)):
                 if self.status != "running":
                     break
-                self._step_reference()
+                reference_step(self)
             return self.k - k0
         todo = int(n)
         while todo > 0 and self.status == "running":

@@ -10,7 +10,7 @@ parent joint's placement ``data.oMi[j]``, held once), then does what ``robots.co
 does in Python on its reference path, in the same order and with the same functions:
 
     p, J, J̇ of the end-effector frame (LOCAL_WORLD_ALIGNED, from the joint's world-frame data:
-        p = R_j t_f + o_j,  J_v = J_j,v + J_j,ω × p,  J̇_v = J̇_j,v + J̇_j,ω × p + J_j,ω × ṗ,  ṗ = J_v x)
+        p = R_j t_f + o_j,  J_v = J_j,v − p × J_j,ω,  J̇_v = J̇_j,v − p × J̇_j,ω − ṗ × J_j,ω,  ṗ = v_j + ω_j × p)
     w, ẇ, ẅ (robots.paths.path_eval), the eq. (26)–(27) snapshot (robots.kinematic_qp._assemble)
     the σ_min(J) check, the model's Euler step (solvers.kernel.euler_step)
     the guard and the Euler update of q (robots.guard.apply_command), the recording, the
@@ -67,40 +67,38 @@ def record_columns(n: int) -> int:
 
 
 @njit(cache=True, nogil=True)
-def snapshot(kws, q, x, t, Jw, dJw, R, tp):
+def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov):
     """The eq. (26)–(27) snapshot at (q, x, t) into the workspace ``kws``; returns σ_min(J).
 
-    Jw, dJw: Pinocchio's ``data.J``, ``data.dJ`` (6 × nv, world frame); R, tp: the rotation and
-    translation of the frame's parent joint (``data.oMi[j]``), all after
-    ``computeJointJacobiansTimeVariation(model, data, q, x)``.
+    Jw, dJw: Pinocchio's ``data.J``, ``data.dJ`` (6 × nv, world frame); R, tp, ov: the rotation,
+    the translation and the spatial velocity (world frame, [v; ω]) of the frame's parent joint
+    (``data.oMi[j]``, ``data.ov[j]``), all after ``computeJointJacobiansTimeVariation(model, data,
+    q, x)``. The arithmetic is Pinocchio's own (``getFrameJacobian`` and
+    ``getFrameJacobianTimeVariation``, LOCAL_WORLD_ALIGNED), so p, J and J̇ agree bit for bit.
     """
     n = int(kws[K_N])
     p, fr, sup = seg(kws, S_P), seg(kws, S_FRAME), seg(kws, S_SUPPORT)
     for i in range(3):
         p[i] = R[i, 0] * fr[0] + R[i, 1] * fr[1] + R[i, 2] * fr[2] + tp[i]
+    # ṗ = v_j + ω_j × p, the frame point's velocity
+    pd0 = ov[0] + (ov[4] * p[2] - ov[5] * p[1])
+    pd1 = ov[1] + (ov[5] * p[0] - ov[3] * p[2])
+    pd2 = ov[2] + (ov[3] * p[1] - ov[4] * p[0])
     J = seg(kws, S_J).reshape((3, n))
     dJ = seg(kws, S_DJ).reshape((3, n))
-    pd0 = pd1 = pd2 = 0.0
     for c in range(n):
         if sup[c] == 0.0:
             J[0, c] = J[1, c] = J[2, c] = 0.0
-            continue
-        a0, a1, a2 = Jw[3, c], Jw[4, c], Jw[5, c]
-        J[0, c] = Jw[0, c] + (a1 * p[2] - a2 * p[1])
-        J[1, c] = Jw[1, c] + (a2 * p[0] - a0 * p[2])
-        J[2, c] = Jw[2, c] + (a0 * p[1] - a1 * p[0])
-        pd0 += J[0, c] * x[c]
-        pd1 += J[1, c] * x[c]
-        pd2 += J[2, c] * x[c]
-    for c in range(n):
-        if sup[c] == 0.0:
             dJ[0, c] = dJ[1, c] = dJ[2, c] = 0.0
             continue
-        e0, e1, e2 = dJw[3, c], dJw[4, c], dJw[5, c]
         a0, a1, a2 = Jw[3, c], Jw[4, c], Jw[5, c]
-        dJ[0, c] = dJw[0, c] + (e1 * p[2] - e2 * p[1]) + (a1 * pd2 - a2 * pd1)
-        dJ[1, c] = dJw[1, c] + (e2 * p[0] - e0 * p[2]) + (a2 * pd0 - a0 * pd2)
-        dJ[2, c] = dJw[2, c] + (e0 * p[1] - e1 * p[0]) + (a0 * pd1 - a1 * pd0)
+        e0, e1, e2 = dJw[3, c], dJw[4, c], dJw[5, c]
+        J[0, c] = Jw[0, c] - (p[1] * a2 - p[2] * a1)  # J_v − p × ω
+        J[1, c] = Jw[1, c] - (p[2] * a0 - p[0] * a2)
+        J[2, c] = Jw[2, c] - (p[0] * a1 - p[1] * a0)
+        dJ[0, c] = dJw[0, c] - (p[1] * e2 - p[2] * e1) - (pd1 * a2 - pd2 * a1)  # J̇_v − p × ω̇ − ṗ × ω
+        dJ[1, c] = dJw[1, c] - (p[2] * e0 - p[0] * e2) - (pd2 * a0 - pd0 * a2)
+        dJ[2, c] = dJw[2, c] - (p[0] * e1 - p[1] * e0) - (pd0 * a1 - pd1 * a0)
     w, wd, wdd = seg(kws, S_W), seg(kws, S_WD), seg(kws, S_WDD)
     path_eval(int(kws[K_PATH]), seg(kws, S_PATH), t, w, wd, wdd)
     nx = int(kws[K_NX])
@@ -160,12 +158,12 @@ def _apply(kws, ls, x, rec):
 
 
 @njit(cache=True, nogil=True)
-def _snapshot_step(kws, ls, Jw, dJw, R, tp, sws):
+def _snapshot_step(kws, ls, Jw, dJw, R, tp, ov, sws):
     """The snapshot of step k and the σ_min check. Returns (code, t)."""
     n = int(kws[K_N])
     t = int(ls[L_K]) * ls[L_DT]
     o_y = _k.layout(int(sws[_k.W_N]), int(sws[_k.W_M]), int(sws[_k.W_P]))[1]
-    sig = snapshot(kws, ls[L_HEADER:L_HEADER + n], sws[o_y:o_y + n], t, Jw, dJw, R, tp)
+    sig = snapshot(kws, ls[L_HEADER:L_HEADER + n], sws[o_y:o_y + n], t, Jw, dJw, R, tp, ov)
     ls[L_SIGMA] = sig
     if sig < ls[L_SINGULAR] and ls[L_HARD] != 0.0:
         return STOP_SINGULAR_POSE, t
@@ -173,9 +171,9 @@ def _snapshot_step(kws, ls, Jw, dJw, R, tp, sws):
 
 
 @njit(cache=True, nogil=True)
-def network_step(kws, ls, Jw, dJw, R, tp, sws, noise, row, rec):
+def network_step(kws, ls, Jw, dJw, R, tp, ov, sws, noise, row, rec):
     """One whole robot step of a network model (see the module docstring). Returns a STOP_* code or GO."""
-    code, t = _snapshot_step(kws, ls, Jw, dJw, R, tp, sws)
+    code, t = _snapshot_step(kws, ls, Jw, dJw, R, tp, ov, sws)
     if code != GO:
         return code
     n, nx = int(kws[K_N]), int(kws[K_NX])
@@ -195,12 +193,12 @@ def network_step(kws, ls, Jw, dJw, R, tp, sws, noise, row, rec):
 
 
 @njit(cache=True, nogil=True)
-def qp_step(kws, ls, Jw, dJw, R, tp, sws, qbuf, handle, rec):
+def qp_step(kws, ls, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec):
     """One whole robot step of ``qp``: the snapshot, daqp's C solve (solvers.daqp_direct), y = y*, the rest.
 
     ``qbuf``, ``handle``: the stepper's QPSolver.direct (its buffer, bound to this H and ρ).
     """
-    code, t = _snapshot_step(kws, ls, Jw, dJw, R, tp, sws)
+    code, t = _snapshot_step(kws, ls, Jw, dJw, R, tp, ov, sws)
     if code != GO:
         return code
     n, nx = int(kws[K_N]), int(kws[K_NX])
@@ -236,11 +234,12 @@ class FusedLoop:
         data = kqp.data
         self._pin = (pin.computeJointJacobiansTimeVariation, kqp.model, data)
         oMi = data.oMi[kqp.parent_joint]
-        self._views = (data.J, data.dJ, oMi.rotation, oMi.translation)  # Pinocchio's memory, read in place
+        # Pinocchio's memory, read in place
+        self._views = (data.J, data.dJ, oMi.rotation, oMi.translation, data.ov[kqp.parent_joint].vector)
 
     def run(self, n: int) -> tuple[int, int, int]:
         compute, model, data = self._pin
-        Jw, dJw, R, tp = self._views
+        Jw, dJw, R, tp, ov = self._views
         kws, ls, rec = self.kqp.ws, self.ls, self.rec
         st = self.stepper
         sws, x = st._ws, st.y[: self.kqp.n]
@@ -253,7 +252,7 @@ class FusedLoop:
             qbuf, handle = direct.buf, direct.handle
             while i < n:
                 compute(model, data, q, x)
-                code = qp_step(kws, ls, Jw, dJw, R, tp, sws, qbuf, handle, rec)
+                code = qp_step(kws, ls, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec)
                 i += 1
                 if code != GO:
                     break
@@ -265,7 +264,7 @@ class FusedLoop:
                 if sampled:  # a noise the kernel cannot evaluate (a user callable): sampled here
                     k = int(ls[L_K])
                     st._noise_block[0] = nz.sample(k * st.dt, k)
-                code = network_step(kws, ls, Jw, dJw, R, tp, sws, st._noise_block, row, rec)
+                code = network_step(kws, ls, Jw, dJw, R, tp, ov, sws, st._noise_block, row, rec)
                 i += 1
                 if code != GO:
                     break

@@ -173,6 +173,19 @@ def seg(ws, i):
     """Segment i (an index of SEGMENTS) of a KinematicQP workspace, as a 1-D view."""
     return ws[int(ws[K_HEADER + i]):int(ws[K_HEADER + i + 1])]
 
+class _Segment:
+    """A KinematicQP attribute that is a view of its workspace: assigning copies into it."""
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, obj, objtype=None):
+        return self if obj is None else obj._v[self.name]
+
+    def __set__(self, obj, value):
+        obj._v[self.name][...] = value
+
+
 class KinematicQP:
     """Builds the eq. (26)–(27) Snapshot from (q, q̇, t) into ONE preallocated solvers.Snapshot.
 
@@ -188,7 +201,13 @@ class KinematicQP:
     task : "hard" (eq. 26) or "soft" (ours; x = [q̇; s]); task_weight : μ > 0 of the soft task.
     data : the experiment's one pinocchio.Data (None: a new one). Every method writes into it;
         :meth:`update` recomputes everything it reads, so no state leaks between calls.
+
+    Everything lives in one float64 workspace ``ws`` (the segments of ``SEGMENTS``): ``q0``, ``vmin``,
+    ``vmax``, ``xi1`` … ``xi4``, ``w``, ``wd``, ``wdd``, ``p`` and the Snapshot's arrays are views
+    of it (assigning one of the first eight copies into the workspace), read by the fused step.
     """
+
+    q0, vmin, vmax, xi1, xi2, xi3, xi4 = (_Segment() for _ in range(7))
 
     def __init__(self, model: pin.Model, ee_frame_id: int, path, q0, q_lower, q_upper,
                  qdot_max, iota: float, kappa1: float, kappa2: float, kp: float = 0.0,
@@ -220,7 +239,6 @@ class KinematicQP:
              for i, name in enumerate(SEGMENTS)}
         self._v = v
         v["q0"][:] = np.asarray(q0, dtype=np.float64).reshape(n)
-        self.q0 = v["q0"]
         self.q_lower = np.array(q_lower, dtype=np.float64).reshape(n)
         self.q_upper = np.array(q_upper, dtype=np.float64).reshape(n)
         vmax = np.broadcast_to(np.asarray(qdot_max, dtype=np.float64), (n,))
@@ -232,13 +250,11 @@ class KinematicQP:
             raise ValueError(f"kp must be ≥ 0, got {kp}")
         v["vmax"][:] = vmax
         v["vmin"][:] = -vmax
-        self.vmax, self.vmin = v["vmax"], v["vmin"]
         self.iota, self.kp = float(iota), float(kp)
         ws[K_IOTA], ws[K_KP] = self.iota, self.kp
         for name, arr in zip(("xi1", "xi2", "xi3", "xi4"), smoothing_zones(self.q_lower, self.q_upper, kappa1,
                                                                            kappa2, limit_center), strict=True):
             v[name][:] = arr
-        self.xi1, self.xi2, self.xi3, self.xi4 = v["xi1"], v["xi2"], v["xi3"], v["xi4"]
         # the end-effector frame: its parent joint's placement (Pinocchio's oMi) times this offset;
         # ``support`` flags the velocity indices of the joints that move the frame (the J columns)
         frame = model.frames[self.frame_id]

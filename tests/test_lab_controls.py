@@ -9,7 +9,7 @@ import types
 import pytest
 
 from app.lab import controls as C
-from robots.control import ExperimentConfig, _f
+from robots.config import ExperimentConfig, _f
 
 
 def test_every_lab_field_has_a_control_with_its_metadata():
