@@ -1,14 +1,25 @@
-"""Steps per second of the §5 robot loop (robots.control.Experiment.step), per model, Panda.
+"""Steps per second of the §5 robot loop, every model × arm × task, with pink beside it in the same run.
 
-    python benchmarks/bench_robot.py [--steps 3000] [--repeats 7] [--out out/bench_robot.json]
+    python benchmarks/bench_robot.py [--robots panda,rizon4,ur5] [--tasks hard,soft] [--steps 3000]
+                                     [--repeats 7] [--no-pink] [--parts] [--out out/bench_robot.json]
 
-Per model: one warm-up block (numba compile / caches), then ``repeats`` rounds in which every model
-runs one block of ``steps`` steps (interleaved); the figure is the median of the blocks' steps/s
-(p10–p90 shown too). A block that stops early
-(diverged / lost track) is reset and continued, so every block times the same number of steps.
-Noise amplitude 0.01 (δ = 0.01(cos t + n̄)) keeps every model running; the per-step work does not
-depend on the amplitude. Also timed: the snapshot build alone (Pinocchio + eq. 26–27 assembly).
-Single-threaded (numba, Pinocchio and numpy run on one core here).
+Per row: one warm-up block (numba compile / caches), then ``repeats`` rounds in which every row
+(each model on each arm and task, and pink on each arm) runs one block (interleaved), so a burst
+of load on this shared machine hits all rows alike. The figure is the median of the blocks'
+steps/s (p10–p90 shown too). A block that stops early (diverged / lost track) is reset and
+continued, so every block times the same number of steps. Noise amplitude 0.01 (δ = 0.01(cos t +
+n̄)) keeps every model running; the per-step work does not depend on the amplitude. The soft task
+runs the gradient models with μ = 10 (at μ = 1e4 their forward Euler is unstable at dt = 1e-4;
+the per-step work is the same).
+
+pink (``pip install -e '.[bench]'``, benchmarks/bench_pink.py): the same arm, path, start pose
+and control period (dt = 1e-4), daqp, a position FrameTask, ConfigurationLimit and VelocityLimit;
+"× pink" is a row's median over pink's on the same arm.
+
+``--parts``: where the time of one step goes (Panda, hard task, SPTC-AN-FOZNN and qp), for the
+reference path (``Experiment(fused=False)``: Pinocchio call + frame functions + assembly in
+``KinematicQP.update``, then ``Stepper.step``) and the fused one (the Pinocchio call, then the one
+compiled call); glue = the whole step − the parts. CPU time (``time.thread_time``), median of blocks.
 """
 
 from __future__ import annotations
@@ -22,12 +33,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from robots import fused as F  # noqa: E402
 from robots.control import Experiment, ExperimentConfig  # noqa: E402
 from robots.loading import load_robot  # noqa: E402
-from solvers import EXACT_MODELS, MODELS, get_spec  # noqa: E402
+from solvers import GRADIENT_MODELS, MODELS, ZEROING_MODELS, get_spec  # noqa: E402
 
 
 def time_block(ex: Experiment, steps: int) -> float:
@@ -40,58 +53,148 @@ def time_block(ex: Experiment, steps: int) -> float:
     return steps / (time.perf_counter() - tic)
 
 
+def time_pink(loop, steps: int) -> float:
+    loop.reset()
+    tic = time.perf_counter()
+    for _ in range(steps):
+        loop.step()
+    return steps / (time.perf_counter() - tic)
+
+
+def config(robot: str, model: str, task: str, **kw) -> ExperimentConfig:
+    mu = 10.0 if task == "soft" and model in GRADIENT_MODELS else 1e4
+    return ExperimentConfig(robot=robot, model=model, task=task, task_weight=mu, noise_amplitude=0.01, **kw)
+
+
+def stats(rates) -> dict:
+    r = np.asarray(rates)
+    med = float(np.median(r))
+    return {"median_steps_per_s": med, "p10": float(np.percentile(r, 10)), "p90": float(np.percentile(r, 90)),
+            "us_per_step": 1e6 / med}
+
+
+def parts(robot, blocks: int = 9, steps: int = 2000) -> list[dict]:
+    """Per-part CPU time of one step [µs] (see the module docstring), reference and fused."""
+    out = []
+    for model in ("sptc-an-foznn", "qp"):
+        ref = Experiment(config(robot.name, model, "hard"), robot, fused=False)
+        fus = Experiment(config(robot.name, model, "hard"), robot)
+        m, d = robot.model, ref.data
+        acc: dict[str, list[float]] = {k: [] for k in ("ref", "snapshot", "pinocchio", "model", "fused", "kernel")}
+        lf = fus._fused
+        Jw, dJw, R, tp, ov = lf._views
+        st = fus.stepper
+        for b in range(blocks + 1):
+            q, x = ref.q.copy(), np.full(ref.n, 0.05)
+            timings = {}
+            for key, ex in (("ref", ref), ("fused", fus)):
+                ex.reset()
+                c0 = time.thread_time()
+                ex.step_many(steps)
+                timings[key] = time.thread_time() - c0
+            c0 = time.thread_time()
+            for _ in range(steps):
+                pin.computeJointJacobiansTimeVariation(m, d, q, x)
+            timings["pinocchio"] = time.thread_time() - c0
+            c0 = time.thread_time()
+            for k in range(steps):
+                ref.kqp.update(q, x, k * 1e-4)
+            timings["snapshot"] = time.thread_time() - c0
+            snap, rst = ref.kqp.snap, ref.stepper
+            rst.reset()
+            c0 = time.thread_time()
+            for k in range(steps):
+                rst.step(snap, k * 1e-4)
+            timings["model"] = time.thread_time() - c0
+            # the compiled call alone, on a frozen Pinocchio state (its q keeps moving; reset each block)
+            fus.reset()
+            pin.computeJointJacobiansTimeVariation(m, fus.data, fus.q, st.y[:fus.n])
+            kws = fus.kqp.ws
+            c0 = time.thread_time()
+            if st._qp is None:
+                for _ in range(steps):
+                    F.network_step(kws, Jw, dJw, R, tp, ov, st._ws, st._noise_block, 0)
+            else:
+                qbuf, handle = st._qp.direct.buf, st._qp.direct.handle
+                for _ in range(steps):
+                    F.qp_step(kws, Jw, dJw, R, tp, ov, st._ws, qbuf, handle)
+            timings["kernel"] = time.thread_time() - c0
+            if b:
+                for key, v in timings.items():
+                    acc[key].append(v / steps * 1e6)
+        med = {k: float(np.median(v)) for k, v in acc.items()}
+        out.append({"model": model, "path": "reference", "whole": med["ref"], "pinocchio": med["pinocchio"],
+                    "snapshot": med["snapshot"], "model_step": med["model"],
+                    "glue": med["ref"] - med["snapshot"] - med["model"]})
+        out.append({"model": model, "path": "fused", "whole": med["fused"], "pinocchio": med["pinocchio"],
+                    "compiled_call": med["kernel"], "glue": med["fused"] - med["pinocchio"] - med["kernel"]})
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--robots", default="panda,rizon4,ur5")
+    ap.add_argument("--tasks", default="hard,soft")
+    ap.add_argument("--models", default=",".join(MODELS))
     ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--pink-steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--robot", default="panda")
     ap.add_argument("--path", default="heart")
+    ap.add_argument("--no-pink", action="store_true")
+    ap.add_argument("--parts", action="store_true", help="also the per-part table (Panda)")
     ap.add_argument("--out", default="out/bench_robot.json")
     ns = ap.parse_args(argv)
-    robot = load_robot(ns.robot)
-    exps = {m: Experiment(ExperimentConfig(robot=ns.robot, path=ns.path, model=m, noise_amplitude=0.01), robot)
-            for m in MODELS}
-    for ex in exps.values():
-        time_block(ex, 500)  # warm-up
-    # interleaved: each repeat times one block of every model, so a burst of load on this shared
-    # machine hits all models alike instead of one
-    blocks = {m: [] for m in MODELS}
+    robots = {name: load_robot(name, offline=True) for name in ns.robots.split(",")}
+    models = [m for m in ns.models.split(",") if m]
+    rows: dict[tuple, object] = {}
+    for rname, rob in robots.items():
+        for task in ns.tasks.split(","):
+            for m in models:
+                rows[(rname, task, m)] = Experiment(config(rname, m, task, path=ns.path), rob)
+        if not ns.no_pink:
+            from benchmarks.bench_pink import make_pink_loop
+
+            rows[(rname, "pink", "pink")] = make_pink_loop(rname)
+    for key, obj in rows.items():  # warm-up
+        time_pink(obj, 50) if key[2] == "pink" else time_block(obj, 500)
+    blocks: dict[tuple, list[float]] = {key: [] for key in rows}
     for _ in range(ns.repeats):
-        for m, ex in exps.items():
-            blocks[m].append(time_block(ex, ns.steps))
-    rows = []
-    for model in MODELS:
-        rates = np.array(blocks[model])
-        rows.append({"model": model, "median_steps_per_s": float(np.median(rates)),
-                     "p10": float(np.percentile(rates, 10)), "p90": float(np.percentile(rates, 90)),
-                     "us_per_step": 1e6 / float(np.median(rates))})
-    # the snapshot build alone
-    baseline = EXACT_MODELS[0]  # the exact QP: the reference every network is compared with
-    ex = Experiment(ExperimentConfig(robot=ns.robot, path=ns.path, model=baseline), robot)
-    q, x = ex.q.copy(), np.full(ex.n, 0.1)
-    for _ in range(500):
-        ex.kqp.update(q, x, 0.5)
-    n = 20000
-    tic = time.perf_counter()
-    for k in range(n):
-        ex.kqp.update(q, x, k * 1e-3)
-    snap_us = (time.perf_counter() - tic) / n * 1e6
-    qp_rate = next(r["median_steps_per_s"] for r in rows if r["model"] == baseline)
-    print(f"Robot loop, {ns.robot} / {ns.path}, {ns.steps} steps × {ns.repeats} blocks, median\n")
-    print(f"| model | steps/s (median) | p10 | p90 | µs/step | vs {get_spec(baseline).display} |")
-    print("|---|---|---|---|---|---|")
-    for r in rows:
-        print(f"| {get_spec(r['model']).display} | {r['median_steps_per_s']:,.0f} | {r['p10']:,.0f} | "
-              f"{r['p90']:,.0f} | {r['us_per_step']:.1f} | {r['median_steps_per_s'] / qp_rate:.2f}× |")
-    print(f"\nsnapshot build alone (Pinocchio J, J̇, FK + eq. 26–27 assembly): {snap_us:.1f} µs")
+        for key, obj in rows.items():
+            blocks[key].append(time_pink(obj, ns.pink_steps) if key[2] == "pink" else time_block(obj, ns.steps))
+    table = [{"robot": k[0], "task": k[1], "model": k[2], **stats(v)} for k, v in blocks.items()]
+    pink = {r["robot"]: r["median_steps_per_s"] for r in table if r["model"] == "pink"}
+    for r in table:
+        r["x_pink"] = r["median_steps_per_s"] / pink[r["robot"]] if r["robot"] in pink else None
+    load = os.getloadavg()
+    print(f"Robot loop, path {ns.path}, dt = 1e-4, {ns.steps} steps × {ns.repeats} interleaved blocks "
+          f"(pink: {ns.pink_steps}); load average {load[0]:.1f} / {load[1]:.1f}\n")
+    print("| robot | task | model | family | steps/s (median) | p10 | p90 | µs/step | × pink |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    for r in table:
+        fam = "pink 4 + daqp" if r["model"] == "pink" else (
+            "zeroing" if r["model"] in ZEROING_MODELS else "gradient" if r["model"] in GRADIENT_MODELS else "exact")
+        name = "pink" if r["model"] == "pink" else get_spec(r["model"]).display
+        xp = f"{r['x_pink']:.1f}×" if r["x_pink"] is not None else "–"
+        print(f"| {r['robot']} | {r['task'] if r['model'] != 'pink' else '–'} | {name} | {fam} | "
+              f"{r['median_steps_per_s']:,.0f} | {r['p10']:,.0f} | {r['p90']:,.0f} | {r['us_per_step']:.2f} | {xp} |")
+    part_rows = parts(robots.get("panda") or load_robot("panda", offline=True)) if ns.parts else []
+    if part_rows:
+        print("\nPer part (Panda, hard task, CPU µs per step, median of blocks):\n")
+        print("| model | path | whole step | Pinocchio call | snapshot (incl. Pinocchio) | model step | "
+              "compiled call | glue |")
+        print("|---|---|---:|---:|---:|---:|---:|---:|")
+        for p in part_rows:
+            cells = [f"{p[k]:.2f}" if k in p else "–"
+                     for k in ("whole", "pinocchio", "snapshot", "model_step", "compiled_call", "glue")]
+            print(f"| {get_spec(p['model']).display} | {p['path']} | " + " | ".join(cells) + " |")
     out = Path(ns.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
-        "robot": ns.robot, "path": ns.path, "steps": ns.steps, "repeats": ns.repeats, "rows": rows,
-        "snapshot_us": snap_us, "python": sys.version.split()[0], "machine": platform.machine(),
-        "cpu_count": os.cpu_count(), "robot_source": robot.source,
+        "path": ns.path, "steps": ns.steps, "repeats": ns.repeats, "rows": table, "parts": part_rows,
+        "load_average": load, "python": sys.version.split()[0], "machine": platform.machine(),
+        "cpu_count": os.cpu_count(), "date": time.strftime("%Y-%m-%d %H:%M"),
     }, indent=1))
-    print(f"saved {out}")
+    print(f"\nsaved {out}")
     return 0
 
 

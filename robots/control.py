@@ -90,12 +90,13 @@ class Experiment:
                               offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
         self.kqp = KinematicQP(robot.model, robot.ee_frame_id, self.path, self.q0, self.q_lower, self.q_upper,
                                cfg.qdot_max, cfg.iota, cfg.kappa1, cfg.kappa2, cfg.kp, cfg.limit_center,
-                               cfg.task, cfg.task_weight, self.data)
+                               cfg.task, cfg.task_weight, self.data, extra=F.loop_size(n))
         self.noise = make_noise(cfg.noise, cfg.noise_amplitude)
         self.stepper = Stepper(cfg.model, self.kqp.dims, cfg.dt, cfg.model_params(), self.noise, cfg.seed)
         self.reach_margin = reach_margin(robot.model, self.data, robot.ee_frame_id, self.q0, self.path)
-        # the loop state (robots.fused.loop_state): q, q_prev, the applied q̇, the limits, the readouts
-        ls = self._ls = F.loop_state(n)
+        # the loop state (robots.fused, in the KinematicQP workspace): q, q_prev, the applied q̇, the
+        # limits, the readouts
+        ls = self._ls = self.kqp.extra
         o = F.L_HEADER
         self.q, self._q_prev, self.qdot = ls[o:o + n], ls[o + n:o + 2 * n], ls[o + 2 * n:o + 3 * n]
         ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n] = self.q_lower, self.q_upper
@@ -108,9 +109,8 @@ class Experiment:
             ls[slot] = float(value)
         # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
         self._rec: np.ndarray | None = None
-        self._no_rec = np.zeros((1, F.record_columns(n)))
         use = fused and F.supported(self.stepper)
-        self._fused = F.FusedLoop(self.kqp, self.stepper, ls, self._no_rec) if use else None
+        self._fused = F.FusedLoop(self.kqp, self.stepper) if use else None
         self.reset()
 
     # the readouts live in the loop state (shared with the compiled step)
@@ -315,7 +315,6 @@ class Experiment:
         rec = self._rec = np.full((K + 1, F.record_columns(n)), np.nan)
         if self._fused is not None:
             self._fused.rec = rec
-            self._ls[F.L_RECORD] = 1.0
         bar = None
         if progress:
             from tqdm import tqdm
@@ -330,9 +329,8 @@ class Experiment:
                     bar.update(taken)
         finally:
             self._rec = None
-            self._ls[F.L_RECORD] = 0.0
             if self._fused is not None:
-                self._fused.rec = self._no_rec
+                self._fused.rec = None
         wall = time.perf_counter() - tic
         if bar is not None:
             bar.close()

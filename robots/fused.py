@@ -18,10 +18,11 @@ does in Python on its reference path, in the same order and with the same functi
 
 The ``qp`` model's step is one compiled call too (``qp_step``): the same snapshot, packed for
 daqp, daqp's C solver called from numba (``solvers.daqp_direct``), ``solvers.kernel.qp_finish``,
-and the rest. The loop state (q, the previous q, the applied q̇, the limits, the readouts) is one float64
-vector (:func:`loop_state`, slots ``L_*``) that ``Experiment`` reads its attributes from, so both
-paths share it. The statuses a step ends with are the ``STOP_*`` codes; ``Experiment`` turns them
-into the statuses and messages of the reference path.
+and the rest. The loop state (q, the previous q, the applied q̇, the limits, the readouts; slots
+``L_*``, :func:`loop_size`) is the ``extra`` segment of the KinematicQP workspace, so one array
+carries both; ``Experiment`` reads its attributes from it, so both paths share it. The statuses
+a step ends with are the ``STOP_*`` codes; ``Experiment`` turns them into the statuses and
+messages of the reference path.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ from .paths import path_eval
 
 # loop-state slots: the configuration, then the readouts, then q, q_prev, u, q⁻, q⁺ (n each)
 (L_DT, L_GUARD, L_ABORT, L_LIMIT_TOL, L_STOP_ON_LIMIT, L_SINGULAR, L_HARD, L_KIND, L_FAMILY, L_KKT,
- L_STEPS, L_RECORD, L_K, L_RESIDUAL, L_SIGMA, L_VIOLATION, L_ACTIVE, L_GUARD_STEPS, L_XMAX, L_ERROR,
- L_MODEL_STATUS, L_HEADER) = range(22)
+ L_STEPS, L_K, L_RESIDUAL, L_SIGMA, L_VIOLATION, L_ACTIVE, L_GUARD_STEPS, L_XMAX, L_ERROR,
+ L_MODEL_STATUS, L_HEADER) = range(21)
 # what ended a run of steps (0: nothing, go on)
 GO, STOP_SINGULAR_POSE, STOP_MODEL, STOP_NONFINITE_Q, STOP_ABORT, STOP_LIMIT, STOP_END = range(7)
 
@@ -54,11 +55,13 @@ S_SUPPORT, S_FRAME, S_PATH = SEG["support"], SEG["frame"], SEG["path"]
 S_W, S_WD, S_WDD, S_P, S_J, S_DJ = SEG["w"], SEG["wd"], SEG["wdd"], SEG["p"], SEG["J"], SEG["dJ"]
 S_H, S_RHO, S_A, S_B, S_C, S_D = SEG["H"], SEG["rho"], SEG["A"], SEG["b"], SEG["C"], SEG["d"]
 S_DH, S_DRHO, S_DA, S_DB, S_DC, S_DD = SEG["dH"], SEG["drho"], SEG["dA"], SEG["db"], SEG["dC"], SEG["dd"]
+S_LOOP = SEG["extra"]
 
 
-def loop_state(n: int) -> np.ndarray:
-    """A zeroed loop-state vector for an n-joint arm (slots L_*, then q, q_prev, u, q⁻, q⁺)."""
-    return np.zeros(L_HEADER + 5 * n)
+def loop_size(n: int) -> int:
+    """Floats of the loop state of an n-joint arm (slots L_*, then q, q_prev, u, q⁻, q⁺): it is the
+    KinematicQP workspace's ``extra`` segment."""
+    return L_HEADER + 5 * n
 
 
 def record_columns(n: int) -> int:
@@ -113,14 +116,13 @@ def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov):
 
 
 @njit(cache=True, nogil=True)
-def _apply(kws, ls, x, rec):
-    """After the model step: guard + Euler update of q, recording, abort / limit / end checks."""
+def _apply(kws, ls, x):
+    """After the model step: guard + Euler update of q, abort / limit / end checks (x: the command)."""
     n = int(kws[K_N])
     o = L_HEADER
-    q, q_prev, u, lo, hi = ls[o:o + n], ls[o + n:o + 2 * n], ls[o + 2 * n:o + 3 * n], ls[o + 3 * n:o + 4 * n], \
-        ls[o + 4 * n:o + 5 * n]
-    dt = ls[L_DT]
-    ok, viol, active, xmax = apply_command(q, q_prev, x, u, seg(kws, S_D), dt, lo, hi, ls[L_GUARD] != 0.0)
+    q, q_prev, u = ls[o:o + n], ls[o + n:o + 2 * n], ls[o + 2 * n:o + 3 * n]
+    lo, hi = ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n]
+    ok, viol, active, xmax = apply_command(q, q_prev, x, u, seg(kws, S_D), ls[L_DT], lo, hi, ls[L_GUARD] != 0.0)
     if not ok:
         return STOP_NONFINITE_Q
     ls[L_ACTIVE] = 1.0 if active else 0.0
@@ -128,23 +130,11 @@ def _apply(kws, ls, x, rec):
         ls[L_GUARD_STEPS] += 1.0
     if xmax > ls[L_XMAX]:
         ls[L_XMAX] = xmax
-    k = int(ls[L_K])
-    w, p = seg(kws, S_W), seg(kws, S_P)
-    if ls[L_RECORD] != 0.0:
-        r = rec[k]
-        r[0] = k * dt
-        for i in range(n):
-            r[1 + i] = q_prev[i]
-            r[1 + n + i] = u[i]
-        for i in range(3):
-            r[1 + 2 * n + i] = w[i]
-            r[4 + 2 * n + i] = p[i]
-        r[7 + 2 * n] = ls[L_RESIDUAL]
-        r[8 + 2 * n] = ls[L_SIGMA]
-    k += 1
+    k = int(ls[L_K]) + 1
     ls[L_K] = k
     if viol > ls[L_VIOLATION]:
         ls[L_VIOLATION] = viol
+    w, p = seg(kws, S_W), seg(kws, S_P)
     e0, e1, e2 = w[0] - p[0], w[1] - p[1], w[2] - p[2]
     e = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
     ls[L_ERROR] = e
@@ -155,6 +145,27 @@ def _apply(kws, ls, x, rec):
     if k >= ls[L_STEPS]:
         return STOP_END
     return GO
+
+
+@njit(cache=True, nogil=True)
+def _record(kws, code, rec):
+    """Row k of the recording (t, q_k, u_k, w, p, ‖ε‖, σ_min) after a step that applied u_k."""
+    if code == STOP_SINGULAR_POSE or code == STOP_MODEL or code == STOP_NONFINITE_Q:
+        return  # the step stopped before the Euler update: nothing applied, nothing recorded
+    ls = seg(kws, S_LOOP)
+    n = int(kws[K_N])
+    k = int(ls[L_K]) - 1
+    r = rec[k]
+    r[0] = k * ls[L_DT]
+    for i in range(n):
+        r[1 + i] = ls[L_HEADER + n + i]  # q_k (q_prev after the update)
+        r[1 + n + i] = ls[L_HEADER + 2 * n + i]  # u_k
+    w, p = seg(kws, S_W), seg(kws, S_P)
+    for i in range(3):
+        r[1 + 2 * n + i] = w[i]
+        r[4 + 2 * n + i] = p[i]
+    r[7 + 2 * n] = ls[L_RESIDUAL]
+    r[8 + 2 * n] = ls[L_SIGMA]
 
 
 @njit(cache=True, nogil=True)
@@ -171,8 +182,13 @@ def _snapshot_step(kws, ls, Jw, dJw, R, tp, ov, sws):
 
 
 @njit(cache=True, nogil=True)
-def network_step(kws, ls, Jw, dJw, R, tp, ov, sws, noise, row, rec):
-    """One whole robot step of a network model (see the module docstring). Returns a STOP_* code or GO."""
+def network_step(kws, Jw, dJw, R, tp, ov, sws, noise, row):
+    """One whole robot step of a network model (see the module docstring). Returns a STOP_* code or GO.
+
+    ``kws``: the KinematicQP workspace with the loop state as its ``extra`` segment; ``sws``: the
+    Stepper's workspace; ``noise[row]``: this step's white-noise row.
+    """
+    ls = seg(kws, S_LOOP)
     code, t = _snapshot_step(kws, ls, Jw, dJw, R, tp, ov, sws)
     if code != GO:
         return code
@@ -189,15 +205,24 @@ def network_step(kws, ls, Jw, dJw, R, tp, ov, sws, noise, row, rec):
         return STOP_MODEL
     ls[L_RESIDUAL] = res
     o_yp = _k.layout(int(sws[_k.W_N]), int(sws[_k.W_M]), int(sws[_k.W_P]))[2]
-    return _apply(kws, ls, sws[o_yp:o_yp + n], rec)
+    return _apply(kws, ls, sws[o_yp:o_yp + n])
 
 
 @njit(cache=True, nogil=True)
-def qp_step(kws, ls, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec):
+def network_step_rec(kws, Jw, dJw, R, tp, ov, sws, noise, row, rec):
+    """:func:`network_step`, then the step's row of the recording ``rec`` (Experiment.run)."""
+    code = network_step(kws, Jw, dJw, R, tp, ov, sws, noise, row)
+    _record(kws, code, rec)
+    return code
+
+
+@njit(cache=True, nogil=True)
+def qp_step(kws, Jw, dJw, R, tp, ov, sws, qbuf, handle):
     """One whole robot step of ``qp``: the snapshot, daqp's C solve (solvers.daqp_direct), y = y*, the rest.
 
     ``qbuf``, ``handle``: the stepper's QPSolver.direct (its buffer, bound to this H and ρ).
     """
+    ls = seg(kws, S_LOOP)
     code, t = _snapshot_step(kws, ls, Jw, dJw, R, tp, ov, sws)
     if code != GO:
         return code
@@ -214,23 +239,33 @@ def qp_step(kws, ls, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec):
         return STOP_MODEL
     ls[L_RESIDUAL] = _k.qp_finish(H, rho, A, b, C, d, x, lam, sws)
     o_yp = _k.layout(int(sws[_k.W_N]), int(sws[_k.W_M]), int(sws[_k.W_P]))[2]
-    return _apply(kws, ls, sws[o_yp:o_yp + n], rec)
+    return _apply(kws, ls, sws[o_yp:o_yp + n])
+
+
+@njit(cache=True, nogil=True)
+def qp_step_rec(kws, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec):
+    """:func:`qp_step`, then the step's row of the recording ``rec``."""
+    code = qp_step(kws, Jw, dJw, R, tp, ov, sws, qbuf, handle)
+    _record(kws, code, rec)
+    return code
 
 
 class FusedLoop:
-    """The fused steps of one Experiment (its KinematicQP, Stepper, Pinocchio Data and loop state).
+    """The fused steps of one Experiment (its KinematicQP, Stepper and Pinocchio Data).
 
     :meth:`run` takes up to n steps and returns (steps taken, code, model steps taken): code is GO
     or the STOP_* code of the step that ended the run of steps; "model steps" counts the steps whose
-    model update happened (the Stepper's step counter advances by it). For ``qp`` (which needs
-    daqp's direct path, :func:`supported`), a failed solve ends with STOP_MODEL and daqp's exit
-    flag in the loop state's L_MODEL_STATUS (0: a shape mismatch).
+    model update happened (the Stepper's step counter advances by it). ``rec`` (None: not
+    recording) receives a row per step. For ``qp`` (which needs daqp's direct path,
+    :func:`supported`), a failed solve ends with STOP_MODEL and daqp's exit flag in the loop
+    state's L_MODEL_STATUS (0: a shape mismatch).
     """
 
-    def __init__(self, kqp, stepper, ls: np.ndarray, rec: np.ndarray):
+    def __init__(self, kqp, stepper):
         if not supported(stepper):
             raise ValueError(f"no fused step for model {stepper.model!r} without daqp's direct path")
-        self.kqp, self.stepper, self.ls, self.rec = kqp, stepper, ls, rec
+        self.kqp, self.stepper = kqp, stepper
+        self.rec: np.ndarray | None = None
         data = kqp.data
         self._pin = (pin.computeJointJacobiansTimeVariation, kqp.model, data)
         oMi = data.oMi[kqp.parent_joint]
@@ -240,34 +275,52 @@ class FusedLoop:
     def run(self, n: int) -> tuple[int, int, int]:
         compute, model, data = self._pin
         Jw, dJw, R, tp, ov = self._views
-        kws, ls, rec = self.kqp.ws, self.ls, self.rec
+        kws, rec = self.kqp.ws, self.rec
         st = self.stepper
-        sws, x = st._ws, st.y[: self.kqp.n]
-        q = ls[L_HEADER:L_HEADER + self.kqp.n]
+        nq = self.kqp.n
+        sws, x = st._ws, st.y[:nq]
+        ls = self.kqp.extra
+        q = ls[L_HEADER:L_HEADER + nq]
         code = GO
         i = 0
         if st._qp is not None:  # qp: daqp's direct path, bound to this experiment's H and ρ
             direct = st._qp.direct
             direct.bind(self.kqp.snap.H, self.kqp.snap.rho)
             qbuf, handle = direct.buf, direct.handle
-            while i < n:
+            while i < n and code == GO:
                 compute(model, data, q, x)
-                code = qp_step(kws, ls, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec)
+                code = qp_step(kws, Jw, dJw, R, tp, ov, sws, qbuf, handle) if rec is None else \
+                    qp_step_rec(kws, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec)
                 i += 1
-                if code != GO:
-                    break
         else:
-            nxt, sampled, nz = st._next_row, st._sampled, st.noise
-            while i < n:
-                compute(model, data, q, x)
-                row = nxt() if nxt is not None else 0
-                if sampled:  # a noise the kernel cannot evaluate (a user callable): sampled here
+            nz, block = st.noise, st._noise_block
+            while i < n and code == GO:
+                if st._sampled:  # a noise the kernel cannot evaluate (a user callable): sampled here
                     k = int(ls[L_K])
-                    st._noise_block[0] = nz.sample(k * st.dt, k)
-                code = network_step(kws, ls, Jw, dJw, R, tp, ov, sws, st._noise_block, row, rec)
-                i += 1
-                if code != GO:
-                    break
+                    block[0] = nz.sample(k * st.dt, k)
+                    row0, rows = 0, 1
+                elif st._next_row is not None:  # white noise: a run of consecutive rows of its block
+                    row0, rows = nz.reserve(n - i)
+                else:
+                    row0, rows = 0, n - i
+                used = 0
+                if rec is None:
+                    for row in range(row0, row0 + rows):
+                        compute(model, data, q, x)
+                        code = network_step(kws, Jw, dJw, R, tp, ov, sws, block, row)
+                        used += 1
+                        if code != GO:
+                            break
+                else:
+                    for row in range(row0, row0 + rows):
+                        compute(model, data, q, x)
+                        code = network_step_rec(kws, Jw, dJw, R, tp, ov, sws, block, row, rec)
+                        used += 1
+                        if code != GO:
+                            break
+                if st._next_row is not None and not st._sampled:
+                    nz.release(rows - used)  # rows reserved but not used go back
+                i += used
         return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
 
 

@@ -157,12 +157,12 @@ def _assemble(q, x, q0, iota, J6, dJ6, p, w, wd, wdd, kp, vmin, vmax, xi1, xi2, 
 # scalars, then the offset table of the segments below, then the segments themselves.
 (K_N, K_NX, K_IOTA, K_KP, K_PATH, K_SIGMA, K_HEADER) = range(7)
 SEGMENTS = ("q0", "vmin", "vmax", "xi1", "xi2", "xi3", "xi4", "support", "frame", "path", "w", "wd", "wdd",
-            "p", "J", "dJ", "H", "rho", "A", "b", "C", "d", "dH", "drho", "dA", "db", "dC", "dd")
+            "p", "J", "dJ", "H", "rho", "A", "b", "C", "d", "dH", "drho", "dA", "db", "dC", "dd", "extra")
 SEG = {name: i for i, name in enumerate(SEGMENTS)}
 
 
-def _segment_sizes(n: int, nx: int) -> tuple[int, ...]:
-    sizes = {"frame": 3, "path": PRM_SIZE, "w": 3, "wd": 3, "wdd": 3, "p": 3, "J": 3 * n, "dJ": 3 * n,
+def _segment_sizes(n: int, nx: int, extra: int = 0) -> tuple[int, ...]:
+    sizes = {"extra": extra, "frame": 3, "path": PRM_SIZE, "w": 3, "wd": 3, "wdd": 3, "p": 3, "J": 3 * n, "dJ": 3 * n,
              "H": nx * nx, "rho": nx, "A": 3 * nx, "b": 3, "C": 2 * n * nx, "d": 2 * n, "dH": nx * nx,
              "drho": nx, "dA": 3 * nx, "db": 3, "dC": 2 * n * nx, "dd": 2 * n}
     return tuple(sizes.get(name, n) for name in SEGMENTS)
@@ -201,6 +201,8 @@ class KinematicQP:
     task : "hard" (eq. 26) or "soft" (ours; x = [q̇; s]); task_weight : μ > 0 of the soft task.
     data : the experiment's one pinocchio.Data (None: a new one). Every method writes into it;
         :meth:`update` recomputes everything it reads, so no state leaks between calls.
+    extra : floats appended to the workspace for the caller (``self.extra``; the experiment keeps
+        its loop state there, so the compiled step takes one array for both).
 
     Everything lives in one float64 workspace ``ws`` (the segments of ``SEGMENTS``): ``q0``, ``vmin``,
     ``vmax``, ``xi1`` … ``xi4``, ``w``, ``wd``, ``wdd``, ``p`` and the Snapshot's arrays are views
@@ -212,7 +214,7 @@ class KinematicQP:
     def __init__(self, model: pin.Model, ee_frame_id: int, path, q0, q_lower, q_upper,
                  qdot_max, iota: float, kappa1: float, kappa2: float, kp: float = 0.0,
                  limit_center: str = "paper", task: str = "hard", task_weight: float = 1e4,
-                 data: pin.Data | None = None):
+                 data: pin.Data | None = None, extra: int = 0):
         n = model.nv
         if model.nq != n:
             raise ValueError(f"the arm model must have nq == nv, got nq={model.nq}, nv={n}")
@@ -228,7 +230,7 @@ class KinematicQP:
         self.n = n
         nx = n + 3 if task == "soft" else n  # decision variables: q̇, and the slack s of the soft task
         self.nx = nx
-        sizes = _segment_sizes(n, nx)
+        sizes = _segment_sizes(n, nx, int(extra))
         offs = np.cumsum((K_HEADER + len(SEGMENTS) + 1, *sizes))
         ws = self.ws = np.zeros(int(offs[-1]))
         ws[K_HEADER:K_HEADER + len(SEGMENTS) + 1] = offs
@@ -278,6 +280,7 @@ class KinematicQP:
                                                              "db", "dC", "dd")})
         self.w, self.wd, self.wdd = v["w"], v["wd"], v["wdd"]
         self.p = v["p"]  # f(q): end-effector position of the last update
+        self.extra = v["extra"]  # the caller's floats (the experiment's loop state, robots.fused)
         self._lwa = pin.LOCAL_WORLD_ALIGNED
 
     @property

@@ -56,6 +56,13 @@ class Noise:
         """Index into :attr:`block` of the next step's n̄ (advances the noise like :meth:`sample`)."""
         return 0
 
+    def reserve(self, count: int) -> tuple[int, int]:
+        """(row0, k): the rows of the next k ≤ count steps are row0 … row0 + k − 1 (here k = 1)."""
+        return self.next_row(), 1
+
+    def release(self, count: int) -> None:
+        """Give back the last ``count`` reserved rows (here there is never one to give back)."""
+
     def describe(self) -> str:
         return self.name
 
@@ -159,6 +166,21 @@ class WhiteNoise(Noise):
         row = self._row
         self._row += 1
         return row
+
+    def reserve(self, count: int) -> tuple[int, int]:
+        """(row0, k): the next k ≤ count steps' n̄ are rows row0 … row0 + k − 1 of :attr:`block`.
+
+        The same rows, in the same order, as k calls of :meth:`next_row` (k stops at the block's
+        end); :meth:`release` gives back the ones a caller did not use.
+        """
+        row0 = self.next_row()
+        k = min(int(count), _BLOCK - row0)
+        self._row = row0 + k
+        return row0, k
+
+    def release(self, count: int) -> None:
+        """Give back the last ``count`` rows of :meth:`reserve` (the next step gets them again)."""
+        self._row -= int(count)
 
     def _next(self) -> np.ndarray:
         return self._block[self.next_row()]

@@ -18,7 +18,6 @@ import pytest
 from robots import fused as F
 from robots.control import Experiment, ExperimentConfig
 from robots.loading import load_robot
-from robots.scenarios import scenario_config
 from solvers import daqp_direct
 
 STEPS = 300

@@ -10,6 +10,8 @@ row), so a plotted curve or a trail does not shimmer as new rows arrive.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 
@@ -33,14 +35,20 @@ class History:
         self._next = 0  # next row to write
         self.count = 0  # rows held (≤ capacity)
         self.total = 0  # rows ever written since the last clear
+        self.lock = threading.Lock()  # a row is written whole before a reader sees it
 
     def clear(self) -> None:
-        self._next = 0
-        self.count = 0
-        self.total = 0
+        with self.lock:
+            self._next = 0
+            self.count = 0
+            self.total = 0
 
     def append(self, t: float, w, residual, error, q, p) -> None:
         """Append one row; ``residual``/``error`` (R,), ``q`` (R, nq), ``p`` (R, 3)."""
+        with self.lock:
+            self._append(t, w, residual, error, q, p)
+
+    def _append(self, t: float, w, residual, error, q, p) -> None:
         i = self._next
         self.t[i] = t
         self.seq[i] = self.total
@@ -72,9 +80,10 @@ class History:
 
     def view(self, max_points: int | None = None, t_from: float | None = None) -> dict[str, np.ndarray]:
         """The rows in time order: t (K,), w (K, 3), residual/error (K, R), q (K, R, nq), p (K, R, 3)."""
-        idx = self.indices(max_points, t_from)
-        return {"t": self.t[idx], "residual": self.residual[idx], "error": self.error[idx],
-                "q": self.q[idx], "p": self.p[idx], "w": self.w[idx]}
+        with self.lock:
+            idx = self.indices(max_points, t_from)
+            return {"t": self.t[idx], "residual": self.residual[idx], "error": self.error[idx],
+                    "q": self.q[idx], "p": self.p[idx], "w": self.w[idx]}
 
     def copy(self) -> History:
         """A time-ordered copy (for an export taken while the loop goes on)."""

@@ -24,6 +24,7 @@ from robots.control import ExperimentConfig
 from .layout import LAYOUTS, LENS_CHOICES
 from .session import SPEEDS
 from .view import LAB_MODELS, Lab
+from .worker import Worker
 
 # Where the lab's start-up run differs from ExperimentConfig's defaults (the paper's §5 preset at
 # dt = 1e-4): nothing; the exact QP runs beside the chosen model as a reference.
@@ -32,11 +33,17 @@ LAB_DEFAULT_ALSO = "qp"
 
 
 class LabLoop(threading.Thread):
-    """Calls Lab.update() at lab.push_hz until stop() (daemon thread)."""
+    """Calls Lab.update() at lab.push_hz until stop() (daemon thread).
 
-    def __init__(self, lab: Lab):
+    ``threaded`` (default): the session steps in a thread of its own and its runs in a child
+    process (``app.lab.worker.Worker``), started and stopped with this loop, so this thread only
+    pushes and the solver has a core of its own.
+    """
+
+    def __init__(self, lab: Lab, threaded: bool = True):
         super().__init__(name="tvqp-lab-loop", daemon=True)
         self.lab = lab
+        self.threaded = threaded
         self._stop_event = threading.Event()
 
     @property
@@ -44,6 +51,16 @@ class LabLoop(threading.Thread):
         return [e.summary for e in self.lab.log.entries if e.where == "loop"]
 
     def run(self) -> None:
+        worker = Worker(self.lab.session) if self.threaded else None
+        if worker is not None:
+            worker.start()
+        try:
+            self._push_loop()
+        finally:
+            if worker is not None:
+                worker.stop()
+
+    def _push_loop(self) -> None:
         period = 1.0 / self.lab.push_hz
         next_t = time.monotonic()
         while not self._stop_event.is_set():

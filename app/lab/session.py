@@ -15,6 +15,14 @@ is injectable (``clock``, seconds, monotonic), and so is the robot loader.
   frame to frame (no drift), the solver gets at most ``step_budget`` of each 1/frame_hz frame, and a
   machine that cannot keep up shows a real-time factor < 1 (the debt is capped at 0.1 s).
 * Lock-step: every active run takes the same steps, so all share one simulated time.
+* Threads (choice): one thread calls :meth:`advance` (and so changes the runs); others only read
+  them (a push) or queue commands. By default it is the caller's thread (the lab's loop, or a test with a fake clock)
+  calls :meth:`advance` once per frame; ``app.lab.worker.Worker`` moves that to a thread of its own
+  (``app.lab.worker``: every ``period`` s, pacing as above) whose runs step in a child process
+  (``app.lab.remote``: the solver gets a core and a GIL of its own; the session's Experiments
+  mirror the child's state after every chunk of steps), so the push thread only pushes. The lock
+  guards the runs, the history and the counters; it is not held while the runs step, only around
+  what a push reads as a whole (swapping runs, a history row).
 """
 
 from __future__ import annotations
@@ -28,65 +36,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-import solvers
 from robots.control import Experiment, ExperimentConfig
 from robots.loading import load_robot
 
 from .errors import ErrorLog
 from .history import History
+from .runs import NUMERICAL_ERRORS, Run, consistency_warnings
 
 SPEEDS: dict[str, float] = {"0.01×": 0.01, "0.1×": 0.1, "0.25×": 0.25, "1×": 1.0, "4×": 4.0, "max": math.inf}
 EARLY_STEPS = 50  # record every step for the first steps (the t_c = 0.01 s transient)
 SAMPLES_PER_SECOND = 100  # history rows per simulated second after EARLY_STEPS
-NUMERICAL_ERRORS = (ArithmeticError, ValueError, np.linalg.LinAlgError, solvers.SolverError)
-
-
-def noise_bound(config: ExperimentConfig) -> float:
-    """Δ of the configured noise (solvers.make_noise(...).bound)."""
-    return float(solvers.make_noise(config.noise, config.noise_amplitude).bound)
-
-
-def consistency_warnings(config: ExperimentConfig) -> list[str]:
-    """Settings that run but are probably not what the user meant."""
-    out = []
-    if config.dt >= config.t_c:
-        out.append(f"dt = {config.dt:g} s ≥ t_c = {config.t_c:g} s: the predefined-time phase "
-                   "has no Euler step before t_c.")
-    elif config.t_c / config.dt < 5:
-        out.append(f"only {config.t_c / config.dt:.0f} Euler steps before t_c.")
-    delta = noise_bound(config)
-    if config.zeta is not None and delta > 0 and config.zeta <= delta:
-        out.append(f"ζ = {config.zeta:g} ≤ Δ = {delta:g}: the anti-noise models need ζ > Δ.")
-    return out
-
-
-class Run:
-    """One model's experiment in the lab."""
-
-    def __init__(self, experiment: Experiment):
-        self.exp = experiment
-        self.model = experiment.config.model
-        self.error = ""  # an exception raised while stepping (the run stops)
-        self.stopped_at: float | None = None  # simulated time at which it stopped
-
-    @property
-    def active(self) -> bool:
-        return self.exp.status == "running" and not self.error
-
-    @property
-    def status(self) -> str:
-        return "error" if self.error else self.exp.status
-
-    @property
-    def message(self) -> str:
-        return self.error or self.exp.message or ""
-
-    def reset(self) -> None:
-        self.exp.reset()
-        self.error = ""
-        self.stopped_at = None
-
-
 Source = Callable[[], tuple[ExperimentConfig, list[str]]]
 
 
@@ -103,6 +62,7 @@ class Session:
         self.source = source
         self.clock = clock
         self.loader = loader or (lambda name: load_robot(name, offline=offline))
+        self.offline = offline  # how a stepping process loads its robots (app.lab.remote)
         self.speed, self.loop, self.playing = speed, loop, playing
         self.debounce, self.frame_hz, self.step_budget = float(debounce), float(frame_hz), float(step_budget)
         self.history_capacity = int(history_capacity)
@@ -133,6 +93,8 @@ class Session:
         self._robots: dict[str, object] = {}
         self._loading: dict[str, threading.Thread] = {}
         self._load_failed: dict[str, str] = {}
+        self.worker = None  # app.lab.worker.Worker while the stepping thread runs
+        self.remote = None  # app.lab.remote.RemoteStepper while the runs step in a child process
 
     # ------------------------------------------------------------ called from any thread
     def mark_dirty(self) -> None:
@@ -148,6 +110,27 @@ class Session:
     @property
     def pending(self) -> bool:
         return self._dirty_at is not None
+
+    # ------------------------------------------------------------ the stepping thread / process
+    @property
+    def worker_running(self) -> bool:
+        """True while app.lab.worker.Worker steps this session in a thread of its own."""
+        return self.worker is not None and self.worker.is_alive()
+
+    def use_remote(self, remote) -> None:
+        """Step the runs in ``remote`` (an app.lab.remote.RemoteStepper) from now on (None: here).
+
+        Its copies are built from the current runs' configs, so the runs restart at t = 0.
+        """
+        with self.lock:
+            self.remote = remote
+            if remote is not None and self.runs:
+                remote.setup([r.exp for r in self.runs])
+                self.reset()
+
+    def _remote_failed(self, exc: Exception) -> None:
+        self.log.error("step", exc)
+        self.remote = None  # step in process from now on
 
     # ------------------------------------------------------------ commands (loop thread)
     def toggle_play(self) -> None:
@@ -172,9 +155,17 @@ class Session:
     def reset(self) -> None:
         """Every run back to t = 0 (same settings)."""
         with self.lock:
-            for r in self.runs:
-                r.reset()
+            self._reset_runs()
             self._restarted()
+
+    def _reset_runs(self) -> None:
+        for r in self.runs:
+            r.reset()
+        if self.remote is not None:
+            try:
+                self.remote.reset([r.exp for r in self.runs], list(range(len(self.runs))))
+            except RuntimeError as exc:
+                self._remote_failed(exc)
 
     def single_step(self, n: int = 1) -> None:
         """Pause and take n Euler steps (of every run) at the next frame."""
@@ -239,6 +230,11 @@ class Session:
             self.warning = " ".join(f"⚠️ {n}" for n in consistency_warnings(cfg))
             self.runs = [Run(e) for e in exps]
             self.robot, self.config = robot, cfg
+            if self.remote is not None:
+                try:
+                    self.remote.setup(exps)
+                except RuntimeError as exc:
+                    self._remote_failed(exc)
             self.history = History(models, nq=len(robot.q_home), capacity=self.history_capacity)
             self._sample_every = max(1, int(round(1.0 / (SAMPLES_PER_SECOND * cfg.dt))))
             self.settings_id += 1
@@ -284,8 +280,13 @@ class Session:
 
     def _step_all(self, n: int) -> int:
         """Advance every active run by n steps (lock-step). Returns the most steps any run took."""
+        if self.remote is not None:
+            try:
+                return self._step_remote(n)
+            except RuntimeError as exc:  # the child failed: step here from now on
+                self._remote_failed(exc)
         taken = 0
-        for run in self.runs:
+        for run in list(self.runs):
             if not run.active:
                 continue
             try:
@@ -301,6 +302,22 @@ class Session:
                     run.stopped_at = run.exp.t
             taken = max(taken, int(k))
             self.total_steps += int(k)
+        return taken
+
+    def _step_remote(self, n: int) -> int:
+        runs = list(self.runs)
+        which = [i for i, r in enumerate(runs) if r.active]
+        k0 = [r.exp.k for r in runs]
+        errors = self.remote.step([r.exp for r in runs], which, n)
+        taken = 0
+        for i in which:
+            run, k = runs[i], runs[i].exp.k - k0[i]
+            if i in errors:
+                run.error = self.log.error("step", RuntimeError(errors[i]))
+            if not run.active and run.stopped_at is None:
+                run.stopped_at = run.exp.t
+            taken = max(taken, k)
+            self.total_steps += k
         return taken
 
     def _step(self, wall_dt: float) -> None:
@@ -321,8 +338,8 @@ class Session:
             k = max(r.exp.k for r in self.runs if r.active)
             n = 1 if k < EARLY_STEPS else self._sample_every - (k % self._sample_every)
             n = int(min(n, target - done))
-            taken = self._step_all(n)
-            self._record()
+            taken = self._step_all(n)  # the lock is not held here: the runs step while a push reads
+            self._record()  # (the history has a lock of its own)
             if taken == 0:
                 break
             done += taken
@@ -342,20 +359,19 @@ class Session:
             getattr(self, name)(*args)
         if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
             self.apply_settings()
-        with self.lock:
-            wall_dt = 0.0 if self._last is None else min(now - self._last, 0.1)
-            self._last = now
-            if not self.runs or not (self.playing or self._single):
-                return
-            sim0, total0 = self.sim_time, self.total_steps
-            self._step(wall_dt if self.playing else 0.0)
-            if wall_dt > 0:
-                a = min(1.0, wall_dt)  # ~1 s exponential smoothing
-                self.steps_rate += a * ((self.total_steps - total0) / wall_dt - self.steps_rate)
-                self.rtf += a * ((self.sim_time - sim0) / wall_dt - self.rtf)
-            if not any(r.active for r in self.runs):  # all stopped: hold, then loop (if enabled)
-                self._stopped_at = now if self._stopped_at is None else self._stopped_at
-                if self.loop and now - self._stopped_at >= self.loop_hold:
-                    for r in self.runs:
-                        r.reset()
-                    self._restarted()
+        # Only this thread changes the runs, so stepping needs no lock; the lock keeps a push from
+        # reading while the runs are swapped or restarted.
+        wall_dt = 0.0 if self._last is None else min(now - self._last, 0.1)
+        self._last = now
+        if not self.runs or not (self.playing or self._single):
+            return
+        sim0, total0 = self.sim_time, self.total_steps
+        self._step(wall_dt if self.playing else 0.0)
+        if wall_dt > 0:
+            a = min(1.0, wall_dt)  # ~1 s exponential smoothing
+            self.steps_rate += a * ((self.total_steps - total0) / wall_dt - self.steps_rate)
+            self.rtf += a * ((self.sim_time - sim0) / wall_dt - self.rtf)
+        if not any(r.active for r in self.runs):  # all stopped: hold, then loop (if enabled)
+            self._stopped_at = now if self._stopped_at is None else self._stopped_at
+            if self.loop and now - self._stopped_at >= self.loop_hold:
+                self.reset()

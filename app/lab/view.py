@@ -24,9 +24,10 @@ from . import export, readouts
 from . import layout as L
 from .errors import ErrorLog
 from .plots import JOINT_MODES, PLOT_POINTS, WINDOWS, Plots
+from .runs import noise_bound
 from .scenario import ScenarioMenu
 from .scene import TRAIL_SEGMENTS, LabScene, display_name, model_color
-from .session import SPEEDS, Session, noise_bound
+from .session import SPEEDS, Session
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
 REPLAY_DIR = STATIC_DIR / "replays"
@@ -192,9 +193,10 @@ class Lab:
 
     # ------------------------------------------------------------------ frames
     def update(self, now: float | None = None) -> None:
-        """One frame: the session applies and steps, then the frame is pushed."""
+        """One frame: the session applies and steps (unless its stepping thread does), then the frame is pushed."""
         now = self.session.clock() if now is None else now
-        self.session.advance(now)
+        if not self.session.worker_running:  # else the session's own thread steps (Session.start_worker)
+            self.session.advance(now)
         self.push(now=now)
         if self._replay_request and self._replay is None:
             self._replay = export.Replay(self.server, int(5 * self.push_hz), self._replay_request.pop(0))
