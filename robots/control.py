@@ -52,6 +52,11 @@ __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOIN
 FAILED = ("diverged", "singular", "infeasible", "unreachable", "limit")
 
 
+def _slot(i: int, kind: type = float, doc: str = "") -> property:
+    """An Experiment attribute stored in slot i of its loop state (robots.fused)."""
+    return property(lambda self: kind(self._ls[i]), lambda self, v: self._ls.__setitem__(i, v), doc=doc)
+
+
 class Experiment:
     """One §5 experiment, stepped one dt at a time (the browser lab) or run to the end (CLI, study).
 
@@ -114,9 +119,6 @@ class Experiment:
         self.reset()
 
     # the readouts live in the loop state (shared with the compiled step)
-    def _slot(i, kind=float, doc=""):  # noqa: N805 - a property factory used in the class body
-        return property(lambda self: kind(self._ls[i]), lambda self, v: self._ls.__setitem__(i, v), doc=doc)
-
     k = _slot(F.L_K, int, "steps taken")
     residual = _slot(F.L_RESIDUAL, doc="‖ε(y_k, t_k)‖ of the last step")
     sigma_min = _slot(F.L_SIGMA, doc="σ_min(J(q_k)) of the last snapshot")
@@ -124,7 +126,6 @@ class Experiment:
     guard_active = _slot(F.L_ACTIVE, bool, "the guard changed the last command")
     guard_steps = _slot(F.L_GUARD_STEPS, int, "steps in which the guard changed the command")
     max_unguarded_qdot = _slot(F.L_XMAX, doc="max |x| of the controller's own command so far")
-    del _slot
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:

@@ -64,7 +64,7 @@ def parts(buf, n, rows):
 @njit(cache=True, nogil=True)
 def solve(handle):
     """Solve the QP the handle's buffers hold. Returns daqp's exit flag (1: solved)."""
-    _call3(handle[H_FN], handle[H_RES], handle[H_PROB], handle[H_SETT])
+    _call3(handle[H_FN], handle[H_RES], handle[H_PROB], handle[H_SETT])  # type: ignore[call-arg]
     flag = handle[H_RESULT + R_FLAG_WORD] & 0xFFFFFFFF
     return flag - (1 << 32) if flag >= (1 << 31) else flag
 
@@ -97,7 +97,10 @@ class DirectDaqp:
         self.handle = np.zeros(H_RESULT + R_WORDS, dtype=np.int64)
         res = self.handle[H_RESULT:]
         res[R_X], res[R_LAM] = self.x.ctypes.data, self.lam.ctypes.data
-        self.handle[H_FN] = ctypes.cast(lib.daqp_quadprog, ctypes.c_void_p).value
+        entry = ctypes.cast(lib.daqp_quadprog, ctypes.c_void_p).value
+        if not entry:
+            raise RuntimeError("daqp_quadprog not found in the daqp module")
+        self.handle[H_FN] = entry
         self.handle[H_RES] = res.ctypes.data
         self.handle[H_PROB] = self._prob.ctypes.data
         self.handle[H_SETT] = self._sett.ctypes.data
