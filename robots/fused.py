@@ -298,23 +298,24 @@ class FusedLoop:
                 if st._sampled:  # a noise the kernel cannot evaluate (a user callable): sampled here
                     k = int(ls[L_K])
                     block[0] = nz.sample(k * st.dt, k)
-                    row0, rows = 0, 1
+                    row0, rows, step = 0, 1, 0
                 elif st._next_row is not None:  # white noise: a run of consecutive rows of its block
                     row0, rows = nz.reserve(n - i)
-                else:
-                    row0, rows = 0, n - i
+                    step = 1
+                else:  # no white part: the kernel reads row 0 of a dummy block (times 0)
+                    row0, rows, step = 0, n - i, 0
                 used = 0
                 if rec is None:
-                    for row in range(row0, row0 + rows):
+                    for j in range(rows):
                         compute(model, data, q, x)
-                        code = network_step(kws, Jw, dJw, R, tp, ov, sws, block, row)
+                        code = network_step(kws, Jw, dJw, R, tp, ov, sws, block, row0 + step * j)
                         used += 1
                         if code != GO:
                             break
                 else:
-                    for row in range(row0, row0 + rows):
+                    for j in range(rows):
                         compute(model, data, q, x)
-                        code = network_step_rec(kws, Jw, dJw, R, tp, ov, sws, block, row, rec)
+                        code = network_step_rec(kws, Jw, dJw, R, tp, ov, sws, block, row0 + step * j, rec)
                         used += 1
                         if code != GO:
                             break

@@ -18,7 +18,7 @@ import pytest
 from robots import fused as F
 from robots.control import Experiment, ExperimentConfig
 from robots.loading import load_robot
-from solvers import daqp_direct
+from solvers import NOISE_KINDS, daqp_direct
 
 STEPS = 300
 
@@ -155,3 +155,26 @@ def test_daqp_direct_path_is_the_binding():
         np.testing.assert_array_equal(lam, info["lam"])
         active += int(np.any(lam[3:] != 0))
     assert active > 1000  # velocity bounds were active (0.002 rad/s: the soft task lags)
+
+
+@pytest.mark.parametrize("noise", NOISE_KINDS)
+def test_fused_equals_reference_for_every_noise(robots, noise):
+    a, b = pair(robots["panda"], model="ptc-foznn", noise=noise, duration=STEPS * 1e-4, period=10.0)
+    assert assert_same_run(a, b).status == "done"
+
+
+def test_noise_rows_across_blocks_and_odd_chunks(robots):
+    """White-noise rows are reserved a run at a time: chunks of 7 steps across three 1024-row blocks
+    give the reference's trajectory, and a stop inside a run gives the unused rows back."""
+    a, b = pair(robots["panda"], model="sptc-an-foznn", duration=0.3, period=10.0)
+    while a.status == "running":
+        a.step_many(7)
+    while b.status == "running":
+        b.step_many(1000)
+    assert a.k == b.k == 3000 and a.status == b.status == "done"
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.stepper.y, b.stepper.y)
+    nz = a.stepper.noise
+    row0, k = nz.reserve(10)
+    nz.release(k)
+    assert nz.reserve(10) == (row0, k)  # given back: the same rows again
