@@ -62,8 +62,8 @@ def measure(models: list[str], seconds: float, speed: str, layout: str = "row", 
         loop = LabLoop(lab)
         loop.start()
         for _ in range(600):  # the stepping process starts (imports, numba's cache): up to 60 s
-            worker = lab.session.worker
-            if worker is not None and worker.ready.is_set():
+            worker = getattr(lab.session, "worker", None)
+            if not hasattr(lab.session, "worker") or (worker is not None and worker.ready.is_set()):
                 break
             time.sleep(0.1)
         time.sleep(1.0)  # warm-up (numba caches, first frames)
@@ -83,7 +83,7 @@ def measure(models: list[str], seconds: float, speed: str, layout: str = "row", 
         "solver_steps_per_s": round((s1 - s0) / wall),
         "real_time_factor": round((sim1 - sim0) / wall, 3) if restarts1 == restarts0 else None,
         "cpu_share_of_one_core": round((c1 - c0) / wall, 3),
-        "stepping": "process" if lab.session.remote is not None else "thread",
+        "stepping": "process" if getattr(lab.session, "remote", None) is not None else "loop thread",
         "cores": os.cpu_count(),
     }
 
