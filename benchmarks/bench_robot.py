@@ -82,7 +82,6 @@ def parts(robot, blocks: int = 9, steps: int = 2000) -> list[dict]:
         m, d = robot.model, ref.data
         acc: dict[str, list[float]] = {k: [] for k in ("ref", "snapshot", "pinocchio", "model", "fused", "kernel")}
         lf = fus._fused
-        Jw, dJw, R, tp, ov = lf._views
         st = fus.stepper
         for b in range(blocks + 1):
             q, x = ref.q.copy(), np.full(ref.n, 0.05)
@@ -109,15 +108,15 @@ def parts(robot, blocks: int = 9, steps: int = 2000) -> list[dict]:
             # the compiled call alone, on a frozen Pinocchio state (its q keeps moving; reset each block)
             fus.reset()
             pin.computeJointJacobiansTimeVariation(m, fus.data, fus.q, st.y[:fus.n])
-            kws = fus.kqp.ws
+            table = lf.table
             c0 = time.thread_time()
             if st._qp is None:
                 for _ in range(steps):
-                    F.network_step(kws, Jw, dJw, R, tp, ov, st._ws, st._noise_block, 0)
+                    F.network_step_t(table, 0)
             else:
-                qbuf, handle = st._qp.direct.buf, st._qp.direct.handle
+                st._qp.direct.bind(fus.kqp.snap.H, fus.kqp.snap.rho)
                 for _ in range(steps):
-                    F.qp_step(kws, Jw, dJw, R, tp, ov, st._ws, qbuf, handle)
+                    F.qp_step_t(table)
             timings["kernel"] = time.thread_time() - c0
             if b:
                 for key, v in timings.items():
