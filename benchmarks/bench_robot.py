@@ -37,7 +37,7 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robots import fused as F  # noqa: E402
+from robots import fused_loop as FL  # noqa: E402
 from robots.control import Experiment, ExperimentConfig  # noqa: E402
 from robots.loading import load_robot  # noqa: E402
 from solvers import GRADIENT_MODELS, MODELS, ZEROING_MODELS, get_spec  # noqa: E402
@@ -112,11 +112,11 @@ def parts(robot, blocks: int = 9, steps: int = 2000) -> list[dict]:
             c0 = time.thread_time()
             if st._qp is None:
                 for _ in range(steps):
-                    F.network_step_t(table, 0)
+                    FL.network_step_t(table, 0)
             else:
                 st._qp.direct.bind(fus.kqp.snap.H, fus.kqp.snap.rho)
                 for _ in range(steps):
-                    F.qp_step_t(table)
+                    FL.qp_step_t(table)
             timings["kernel"] = time.thread_time() - c0
             if b:
                 for key, v in timings.items():

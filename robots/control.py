@@ -39,6 +39,7 @@ from solvers.exact import daqp_error
 
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig
+from .fused_loop import FusedLoop, supported
 from .kinematic_qp import KinematicQP
 from .loading import load_robot
 from .paths import make_path
@@ -114,8 +115,7 @@ class Experiment:
             ls[slot] = float(value)
         # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
         self._rec: np.ndarray | None = None
-        use = fused and F.supported(self.stepper)
-        self._fused = F.FusedLoop(self.kqp, self.stepper) if use else None
+        self._fused = FusedLoop(self.kqp, self.stepper) if fused and supported(self.stepper) else None
         self.reset()
 
     # the readouts live in the loop state (shared with the compiled step)

@@ -101,6 +101,25 @@ class RemoteStepper:
         replies = self._call(("step", which, int(n)))
         return self._sync(exps, replies)
 
+    def step_runs(self, runs: list, n: int, log) -> tuple[int, int]:
+        """Step the active ones of the session's ``runs`` (app.lab.runs.Run) by n (lock-step).
+
+        A run whose step raised gets its error (logged in ``log``). Returns (the most steps any run
+        took, the steps of all runs).
+        """
+        which = [i for i, r in enumerate(runs) if r.active]
+        k0 = [r.exp.k for r in runs]
+        errors = self.step([r.exp for r in runs], which, n)
+        taken = total = 0
+        for i in which:
+            run, k = runs[i], runs[i].exp.k - k0[i]
+            if i in errors:
+                run.error = log.error("step", RuntimeError(errors[i]))
+            if not run.active and run.stopped_at is None:
+                run.stopped_at = run.exp.t
+            taken, total = max(taken, k), total + k
+        return taken, total
+
     def reset(self, exps: list[Experiment], which: list[int]) -> None:
         self._sync(exps, self._call(("reset", which)))
 

@@ -282,7 +282,9 @@ class Session:
         """Advance every active run by n steps (lock-step). Returns the most steps any run took."""
         if self.remote is not None:
             try:
-                return self._step_remote(n)
+                taken, total = self.remote.step_runs(list(self.runs), n, self.log)
+                self.total_steps += total
+                return taken
             except RuntimeError as exc:  # the child failed: step here from now on
                 self._remote_failed(exc)
         taken = 0
@@ -302,22 +304,6 @@ class Session:
                     run.stopped_at = run.exp.t
             taken = max(taken, int(k))
             self.total_steps += int(k)
-        return taken
-
-    def _step_remote(self, n: int) -> int:
-        runs = list(self.runs)
-        which = [i for i, r in enumerate(runs) if r.active]
-        k0 = [r.exp.k for r in runs]
-        errors = self.remote.step([r.exp for r in runs], which, n)
-        taken = 0
-        for i in which:
-            run, k = runs[i], runs[i].exp.k - k0[i]
-            if i in errors:
-                run.error = self.log.error("step", RuntimeError(errors[i]))
-            if not run.active and run.stopped_at is None:
-                run.stopped_at = run.exp.t
-            taken = max(taken, k)
-            self.total_steps += k
         return taken
 
     def _step(self, wall_dt: float) -> None:

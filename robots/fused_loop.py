@@ -1,0 +1,203 @@
+"""The Python side of the fused robot step: the loop around the Pinocchio call, and the address table.
+
+:class:`FusedLoop` runs the steps of one Experiment: per step, the Pinocchio call
+(``computeJointJacobiansTimeVariation`` into the experiment's Data) and one call of the compiled
+step of ``robots.fused`` with the address table (below) and the step's white-noise row. It stops
+at the first step that ends the run (a ``STOP_*`` code); ``Experiment`` turns that into a status.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numba import carray, farray, njit, types
+from numba.extending import intrinsic
+
+from .fused import (
+    GO,
+    L_HEADER,
+    L_K,
+    STOP_MODEL,
+    STOP_SINGULAR_POSE,
+    network_step,
+    network_step_rec,
+    qp_step,
+    qp_step_rec,
+)
+
+# The table of addresses (int64) the Python loop hands to the compiled step instead of its nine
+# arrays: numba's dispatch costs about 0.1 µs per array argument, so one array and an int cost
+# ~0.4 µs instead of ~1.2 µs per step. Every buffer it points at is owned by the experiment (its
+# KinematicQP, Stepper, noise, daqp buffers) or by its Pinocchio Data, none is ever reallocated
+# while the experiment lives, except the noise block, which FusedLoop.run re-checks.
+(T_KWS, T_KWS_SIZE, T_SWS, T_SWS_SIZE, T_J, T_DJ, T_R, T_TP, T_OV, T_NV, T_NOISE, T_NOISE_ROWS, T_NOISE_COLS,
+ T_QBUF, T_QBUF_SIZE, T_HANDLE, T_HANDLE_SIZE, T_SIZE) = range(18)
+
+
+@intrinsic
+def _f64_pointer(typingctx, addr):
+    """A float64* from an address (int64)."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i64_pointer(typingctx, addr):
+    """An int64* from an address (int64)."""
+    sig = types.CPointer(types.int64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
+
+    return sig, codegen
+
+
+_f64: Any = _f64_pointer  # (typed Any: called from compiled code only, as _f64(address))
+_i64: Any = _i64_pointer
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _arrays(t):
+    """The arrays of the table t: (kws, Jw, dJw, R, tp, ov, sws)."""
+    nv = t[T_NV]
+    return (carray(_f64(t[T_KWS]), (t[T_KWS_SIZE],)), farray(_f64(t[T_J]), (6, nv)),
+            farray(_f64(t[T_DJ]), (6, nv)), farray(_f64(t[T_R]), (3, 3)), carray(_f64(t[T_TP]), (3,)),
+            carray(_f64(t[T_OV]), (6,)), carray(_f64(t[T_SWS]), (t[T_SWS_SIZE],)))
+
+
+@njit(cache=True, nogil=True)
+def network_step_t(t, row):
+    """:func:`network_step` on the arrays of the address table ``t``."""
+    kws, Jw, dJw, R, tp, ov, sws = _arrays(t)
+    noise = carray(_f64(t[T_NOISE]), (t[T_NOISE_ROWS], t[T_NOISE_COLS]))
+    return network_step(kws, Jw, dJw, R, tp, ov, sws, noise, row)
+
+
+@njit(cache=True, nogil=True)
+def network_step_t_rec(t, row, rec):
+    kws, Jw, dJw, R, tp, ov, sws = _arrays(t)
+    noise = carray(_f64(t[T_NOISE]), (t[T_NOISE_ROWS], t[T_NOISE_COLS]))
+    return network_step_rec(kws, Jw, dJw, R, tp, ov, sws, noise, row, rec)
+
+
+@njit(cache=True, nogil=True)
+def qp_step_t(t):
+    """:func:`qp_step` on the arrays of the address table ``t``."""
+    kws, Jw, dJw, R, tp, ov, sws = _arrays(t)
+    return qp_step(kws, Jw, dJw, R, tp, ov, sws, carray(_f64(t[T_QBUF]), (t[T_QBUF_SIZE],)),
+                   carray(_i64(t[T_HANDLE]), (t[T_HANDLE_SIZE],)))
+
+
+@njit(cache=True, nogil=True)
+def qp_step_t_rec(t, rec):
+    kws, Jw, dJw, R, tp, ov, sws = _arrays(t)
+    return qp_step_rec(kws, Jw, dJw, R, tp, ov, sws, carray(_f64(t[T_QBUF]), (t[T_QBUF_SIZE],)),
+                       carray(_i64(t[T_HANDLE]), (t[T_HANDLE_SIZE],)), rec)
+
+
+class FusedLoop:
+    """The fused steps of one Experiment (its KinematicQP, Stepper and Pinocchio Data).
+
+    :meth:`run` takes up to n steps and returns (steps taken, code, model steps taken): code is GO
+    or the STOP_* code of the step that ended the run of steps; "model steps" counts the steps whose
+    model update happened (the Stepper's step counter advances by it). ``rec`` (None: not
+    recording) receives a row per step. For ``qp`` (which needs daqp's direct path,
+    :func:`supported`), a failed solve ends with STOP_MODEL and daqp's exit flag in the loop
+    state's L_MODEL_STATUS (0: a shape mismatch).
+    """
+
+    def __init__(self, kqp, stepper):
+        if not supported(stepper):
+            raise ValueError(f"no fused step for model {stepper.model!r} without daqp's direct path")
+        self.kqp, self.stepper = kqp, stepper
+        self.rec: np.ndarray | None = None
+        data = kqp.data
+        self._pin = (pin.computeJointJacobiansTimeVariation, kqp.model, data)
+        oMi = data.oMi[kqp.parent_joint]
+        # Pinocchio's memory, read in place
+        self._views = (data.J, data.dJ, oMi.rotation, oMi.translation, data.ov[kqp.parent_joint].vector)
+        self.table = self._table()
+
+    def _table(self) -> np.ndarray:
+        """The address table of the compiled step (T_*), checked against the arrays it stands for."""
+        Jw, dJw, R, tp, ov = self._views
+        kws, sws, block = self.kqp.ws, self.stepper._ws, self.stepper._noise_block
+        if not (Jw.flags.f_contiguous and dJw.flags.f_contiguous and R.flags.f_contiguous and Jw.shape[0] == 6
+                and R.shape == (3, 3) and tp.shape == (3,) and ov.shape == (6,) and block.flags.c_contiguous):
+            raise ValueError("Pinocchio's data is not laid out as the fused step reads it")
+        t = np.zeros(T_SIZE, dtype=np.int64)
+        for slot, arr in ((T_KWS, kws), (T_SWS, sws), (T_J, Jw), (T_DJ, dJw), (T_R, R), (T_TP, tp), (T_OV, ov),
+                          (T_NOISE, block)):
+            if arr.dtype != np.float64:
+                raise ValueError("the fused step reads float64 arrays only")
+            t[slot] = arr.ctypes.data
+        t[T_KWS_SIZE], t[T_SWS_SIZE], t[T_NV] = kws.size, sws.size, Jw.shape[1]
+        t[T_NOISE_ROWS], t[T_NOISE_COLS] = block.shape
+        qp = self.stepper._qp
+        if qp is not None:
+            t[T_QBUF], t[T_QBUF_SIZE] = qp.direct.buf.ctypes.data, qp.direct.buf.size
+            t[T_HANDLE], t[T_HANDLE_SIZE] = qp.direct.handle.ctypes.data, qp.direct.handle.size
+        self._block = block  # the table points at it: keep it (a reset may allocate a new one)
+        return t
+
+    def run(self, n: int) -> tuple[int, int, int]:
+        compute, model, data = self._pin
+        rec = self.rec
+        st = self.stepper
+        if st._noise_block is not self._block:  # a reset gave the noise a new block
+            self.table = self._table()
+        t = self.table
+        nq = self.kqp.n
+        x = st.y[:nq]
+        ls = self.kqp.extra
+        q = ls[L_HEADER:L_HEADER + nq]
+        code = GO
+        i = 0
+        if st._qp is not None:  # qp: daqp's direct path, bound to this experiment's H and ρ
+            st._qp.direct.bind(self.kqp.snap.H, self.kqp.snap.rho)
+            while i < n and code == GO:
+                compute(model, data, q, x)
+                code = qp_step_t(t) if rec is None else qp_step_t_rec(t, rec)
+                i += 1
+        else:
+            nz, block = st.noise, st._noise_block
+            while i < n and code == GO:
+                if st._sampled:  # a noise the kernel cannot evaluate (a user callable): sampled here
+                    k = int(ls[L_K])
+                    block[0] = nz.sample(k * st.dt, k)
+                    row0, rows, step = 0, 1, 0
+                elif st._next_row is not None:  # white noise: a run of consecutive rows of its block
+                    row0, rows = nz.reserve(n - i)
+                    step = 1
+                else:  # no white part: the kernel reads row 0 of a dummy block (times 0)
+                    row0, rows, step = 0, n - i, 0
+                used = 0
+                if rec is None:
+                    for j in range(rows):
+                        compute(model, data, q, x)
+                        code = network_step_t(t, row0 + step * j)
+                        used += 1
+                        if code != GO:
+                            break
+                else:
+                    for j in range(rows):
+                        compute(model, data, q, x)
+                        code = network_step_t_rec(t, row0 + step * j, rec)
+                        used += 1
+                        if code != GO:
+                            break
+                if st._next_row is not None and not st._sampled:
+                    nz.release(rows - used)  # rows reserved but not used go back
+                i += used
+        return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
+
+
+def supported(stepper) -> bool:
+    """A fused step exists for every network model, and for ``qp`` with daqp's direct path."""
+    return stepper._qp is None or stepper._qp.direct is not None
