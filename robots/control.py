@@ -28,7 +28,6 @@ A velocity beyond q̇_max is flagged in the summary (``qdot_bound_exceeded``), n
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -36,18 +35,27 @@ import pinocchio as pin
 
 import solvers
 from solvers import Stepper, make_noise
+from solvers.exact import daqp_error
 
+from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig
-from .guard import apply_command
+from .fused_loop import FusedLoop, supported
 from .kinematic_qp import KinematicQP
 from .loading import load_robot
 from .paths import make_path
+from .pose import joint_limits, reach_margin, start_pose
+from .reference import reference_step
 from .results import ExperimentResult
 
 __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOINT_LIMIT_PRESETS",
            "PAPER_Q_LOWER_DEG", "PAPER_Q_UPPER_DEG"]
 
 FAILED = ("diverged", "singular", "infeasible", "unreachable", "limit")
+
+
+def _slot(i: int, kind: type = float, doc: str = "") -> property:
+    """An Experiment attribute stored in slot i of its loop state (robots.fused)."""
+    return property(lambda self: kind(self._ls[i]), lambda self, v: self._ls.__setitem__(i, v), doc=doc)
 
 
 class Experiment:
@@ -63,9 +71,13 @@ class Experiment:
 
     One pinocchio ``Data`` per experiment (``self.data``), shared with its KinematicQP; the Robot
     (possibly shared by several experiments) holds none.
+
+    ``fused=True`` (default): each step is one Pinocchio call and one compiled call
+    (``robots.fused``); ``fused=False``: the reference path, the same step in Python around
+    ``KinematicQP.update`` and ``Stepper.step`` (tests check both give the same trajectory).
     """
 
-    def __init__(self, config: ExperimentConfig | None = None, robot=None):
+    def __init__(self, config: ExperimentConfig | None = None, robot=None, *, fused: bool = True):
         self.config = cfg = (config if config is not None else ExperimentConfig()).validate()
         if robot is None:
             robot = load_robot(cfg.robot, offline=cfg.offline)
@@ -74,8 +86,8 @@ class Experiment:
         self.robot = robot
         n = robot.model.nv
         self.n = n
-        self.q_lower, self.q_upper = self._limits(cfg, robot, n)
-        self.q0 = self._start_pose(cfg, robot, n)
+        self.q_lower, self.q_upper = joint_limits(cfg, robot, n)
+        self.q0 = start_pose(cfg, robot, self.q_lower, self.q_upper)
         self.data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, self.data, self.q0)
         self.p0 = self.data.oMf[robot.ee_frame_id].translation.copy()
@@ -84,47 +96,36 @@ class Experiment:
                               offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
         self.kqp = KinematicQP(robot.model, robot.ee_frame_id, self.path, self.q0, self.q_lower, self.q_upper,
                                cfg.qdot_max, cfg.iota, cfg.kappa1, cfg.kappa2, cfg.kp, cfg.limit_center,
-                               cfg.task, cfg.task_weight, self.data)
+                               cfg.task, cfg.task_weight, self.data, extra=F.loop_size(n))
         self.noise = make_noise(cfg.noise, cfg.noise_amplitude)
         self.stepper = Stepper(cfg.model, self.kqp.dims, cfg.dt, cfg.model_params(), self.noise, cfg.seed)
-        self.reach_margin = self._reach_margin()
-        self.q = np.zeros(n)
-        self.qdot = np.zeros(n)
-        self._q_prev = np.zeros(n)
-        # the recording buffers of run() (t, q, q̇, w, p, residual, σ_min), else None (no history kept)
-        self._rec: tuple[np.ndarray, ...] | None = None
+        self.reach_margin = reach_margin(robot.model, self.data, robot.ee_frame_id, self.q0, self.path)
+        # the loop state (robots.fused, in the KinematicQP workspace): q, q_prev, the applied q̇, the
+        # limits, the readouts
+        ls = self._ls = self.kqp.extra
+        o = F.L_HEADER
+        self.q, self._q_prev, self.qdot = ls[o:o + n], ls[o + n:o + 2 * n], ls[o + 2 * n:o + 3 * n]
+        ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n] = self.q_lower, self.q_upper
+        self.q_lower, self.q_upper = ls[o + 3 * n:o + 4 * n], ls[o + 4 * n:o + 5 * n]  # views: one copy
+        kind, family, kkt = self.stepper._call
+        for slot, value in ((F.L_DT, cfg.dt), (F.L_GUARD, cfg.guard), (F.L_ABORT, cfg.abort_error),
+                            (F.L_LIMIT_TOL, cfg.limit_tolerance), (F.L_STOP_ON_LIMIT, cfg.stop_on_limit),
+                            (F.L_SINGULAR, cfg.singular_threshold), (F.L_HARD, cfg.task == "hard"),
+                            (F.L_KIND, kind), (F.L_FAMILY, family), (F.L_KKT, kkt), (F.L_STEPS, cfg.steps)):
+            ls[slot] = float(value)
+        # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
+        self._rec: np.ndarray | None = None
+        self._fused = FusedLoop(self.kqp, self.stepper) if fused and supported(self.stepper) else None
         self.reset()
 
-    @staticmethod
-    def _limits(cfg: ExperimentConfig, robot, n: int) -> tuple[np.ndarray, np.ndarray]:
-        if cfg.joint_limits == "paper":
-            if n != len(PAPER_Q_LOWER_DEG):
-                raise ValueError(
-                    f"joint_limits='paper' is §5.1's list for a 7-joint arm (the Rizon's range); robot "
-                    f"{robot.name} has {n} joints: use joint_limits='robot'")
-            return np.radians(PAPER_Q_LOWER_DEG), np.radians(PAPER_Q_UPPER_DEG)
-        return np.array(robot.q_lower, dtype=np.float64), np.array(robot.q_upper, dtype=np.float64)
-
-    def _start_pose(self, cfg: ExperimentConfig, robot, n: int) -> np.ndarray:
-        q0 = np.array(robot.q_home, dtype=np.float64)
-        lo, hi = self.q_lower, self.q_upper
-        if cfg.start_joint:
-            j = cfg.start_joint - 1
-            if j >= n:
-                raise ValueError(f"start_joint = {cfg.start_joint} but robot {robot.name} has {n} joints "
-                                 f"(valid: 0 … {n})")
-            if not cfg.start_margin < hi[j] - lo[j]:
-                raise ValueError(f"start_margin = {cfg.start_margin} rad must be < the range of joint "
-                                 f"{cfg.start_joint} ({hi[j] - lo[j]:.3f} rad)")
-            q0[j] = hi[j] - cfg.start_margin if cfg.start_side == "upper" else lo[j] + cfg.start_margin
-        bad = np.nonzero((q0 < lo) | (q0 > hi))[0]
-        if bad.size:
-            j = int(bad[0])
-            raise ValueError(
-                f"the start pose violates joint_limits={cfg.joint_limits!r}: joint {j + 1} "
-                f"({robot.joint_names[j]}) q0 = {math.degrees(q0[j]):.1f}° outside "
-                f"[{math.degrees(lo[j]):.1f}°, {math.degrees(hi[j]):.1f}°]; use joint_limits='robot'")
-        return q0
+    # the readouts live in the loop state (shared with the compiled step)
+    k = _slot(F.L_K, int, "steps taken")
+    residual = _slot(F.L_RESIDUAL, doc="‖ε(y_k, t_k)‖ of the last step")
+    sigma_min = _slot(F.L_SIGMA, doc="σ_min(J(q_k)) of the last snapshot")
+    limit_violation = _slot(F.L_VIOLATION, doc="max joint-limit violation so far [rad]")
+    guard_active = _slot(F.L_ACTIVE, bool, "the guard changed the last command")
+    guard_steps = _slot(F.L_GUARD_STEPS, int, "steps in which the guard changed the command")
+    max_unguarded_qdot = _slot(F.L_XMAX, doc="max |x| of the controller's own command so far")
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -205,72 +206,34 @@ class Experiment:
         """(n,) min(q − q⁻, q⁺ − q) now [rad] (negative: beyond a limit)."""
         return np.minimum(self.q - self.q_lower, self.q_upper - self.q)
 
-    def _reach_margin(self) -> float:
-        """Arm reach (sum of joint-to-joint distances from joint 2 to the EE) − max path distance."""
-        model, data = self.robot.model, self.data
-        pin.framesForwardKinematics(model, data, self.q0)
-        origins = [data.oMi[j].translation.copy() for j in range(2, model.njoints)]
-        origins.append(data.oMf[self.robot.ee_frame_id].translation.copy())
-        reach = sum(float(np.linalg.norm(b - a)) for a, b in zip(origins[:-1], origins[1:], strict=True))
-        far = float(np.max(np.linalg.norm(self.path.points(400) - origins[0], axis=1)))
-        return reach - far
-
     # ------------------------------------------------------------------ stepping
     def _fail(self, status: str, message: str) -> None:
         self.status, self.message = status, message
 
     def step(self) -> None:
         """One dt: snapshot from (q, x, t) → stepper.step → q += dt·u. Does nothing once finished."""
-        if self.status != "running":
-            return
-        cfg = self.config
-        n = self.n
-        t = self.k * cfg.dt
-        st = self.stepper
-        snap = self.kqp.update(self.q, st.y[:n], t)
-        self.sigma_min = sig = self.kqp.sigma_min
-        if sig < cfg.singular_threshold and cfg.task == "hard":
-            self._fail("singular", f"singular pose at t = {t:.4g} s: σ_min(J) = {sig:.3g} < singular_threshold "
-                                   f"= {cfg.singular_threshold:g}; the path may be out of reach")
-            return
-        try:
-            self.residual = st.step(snap, t)
-        except solvers.SolverError as exc:
-            if cfg.model == "qp":
-                self._fail("infeasible", f"{exc}; the path needs more than the joint-velocity bounds allow "
-                                         f"(too fast or out of reach)")
-            elif isinstance(exc, solvers.SingularMatrixError):
-                self._fail("singular", str(exc))
-            else:
-                self._fail("diverged", str(exc))
-            return
-        x = st.y_prev[:n]  # == st.applied[:n], the controller's q̇
-        ok, viol, active, xmax = apply_command(self.q, self._q_prev, x, self.qdot, snap.d, cfg.dt,
-                                               self.q_lower, self.q_upper, cfg.guard)
-        if not ok:
-            self._fail("diverged", f"{cfg.model}: q̇ non-finite at t = {t:.4g} s")
-            return
-        self.guard_active = active
-        if active:
-            self.guard_steps += 1
-        if xmax > self.max_unguarded_qdot:
-            self.max_unguarded_qdot = xmax
-        if self._rec is not None:
-            self._record(self.k, self._q_prev, self.qdot)
-        self.k += 1
-        if viol > self.limit_violation:
-            self.limit_violation = viol
-        err = self.kqp.w - self.kqp.p
-        e = math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2])
-        if not e <= cfg.abort_error:
-            self._fail("diverged", f"tracking error {e:.3g} m > abort_error = {cfg.abort_error:g} m at t = "
-                                   f"{t:.4g} s: the path is too fast for the joint-velocity bounds or out of reach")
-            return
-        if viol > cfg.limit_tolerance and cfg.stop_on_limit:
-            self._fail("limit", self._limit_message())
-            return
-        if self.k >= cfg.steps:
-            self._finish()
+        if self._fused is not None:
+            self.step_many(1)
+        else:
+            reference_step(self)
+
+    def _model_failed(self, exc: solvers.SolverError) -> None:
+        """The status of a failed model step (the stepper raised ``exc``)."""
+        if self.config.model == "qp":
+            self._fail("infeasible", f"{exc}; the path needs more than the joint-velocity bounds allow "
+                                     f"(too fast or out of reach)")
+        elif isinstance(exc, solvers.SingularMatrixError):
+            self._fail("singular", str(exc))
+        else:
+            self._fail("diverged", str(exc))
+
+    def _singular_pose(self, t: float, sig: float) -> None:
+        self._fail("singular", f"singular pose at t = {t:.4g} s: σ_min(J) = {sig:.3g} < singular_threshold "
+                               f"= {self.config.singular_threshold:g}; the path may be out of reach")
+
+    def _lost_track(self, e: float, t: float) -> None:
+        self._fail("diverged", f"tracking error {e:.3g} m > abort_error = {self.config.abort_error:g} m at t = "
+                               f"{t:.4g} s: the path is too fast for the joint-velocity bounds or out of reach")
 
     def _limit_message(self) -> str:
         return (f"a joint left its limits (joint_limits={self.config.joint_limits!r}) by up to "
@@ -294,38 +257,65 @@ class Experiment:
             self.message = f"reached T = {self.config.duration:g} s"
 
     def _record(self, k: int, q: np.ndarray, u: np.ndarray | None) -> None:
+        """Row k of the recording (the layout of robots.fused.record_columns)."""
         assert self._rec is not None
-        t, qs, qd, w, p, res, sig = self._rec
-        t[k] = k * self.config.dt
-        qs[k] = q
-        qd[k] = np.nan if u is None else u
-        w[k] = self.kqp.w
-        p[k] = self.kqp.p
-        res[k] = self.residual
-        sig[k] = self.sigma_min
+        n, row = self.n, self._rec[k]
+        row[0] = k * self.config.dt
+        row[1:1 + n] = q
+        row[1 + n:1 + 2 * n] = np.nan if u is None else u
+        row[1 + 2 * n:4 + 2 * n] = self.kqp.w
+        row[4 + 2 * n:7 + 2 * n] = self.kqp.p
+        row[7 + 2 * n], row[8 + 2 * n] = self.residual, self.sigma_min
 
     def step_many(self, n: int) -> int:
         """Up to n steps; stops when finished. Returns the number of steps taken."""
         k0 = self.k
-        for _ in range(int(n)):
-            if self.status != "running":
-                break
-            self.step()
+        fl = self._fused
+        if fl is None:
+            for _ in range(int(n)):
+                if self.status != "running":
+                    break
+                reference_step(self)
+            return self.k - k0
+        todo = int(n)
+        while todo > 0 and self.status == "running":
+            taken, code, model_steps = fl.run(todo)
+            self.stepper.k += model_steps
+            todo -= taken
+            if code != F.GO:
+                self._stopped(code)
         return self.k - k0
+
+    def _stopped(self, code: int) -> None:
+        """A fused step ended with ``code``: the status and message the reference path gives."""
+        t, st = self.k * self.config.dt, self.stepper
+        if code == F.STOP_SINGULAR_POSE:
+            self._singular_pose(t, self.sigma_min)
+        elif code == F.STOP_MODEL:
+            status = int(self._ls[F.L_MODEL_STATUS])
+            try:
+                if st._qp is not None:  # daqp's exit flag (0: the snapshot did not fit)
+                    raise st.qp_failure(daqp_error(status) if status else ValueError("mismatched shapes"), t)
+                st._fail(status, t, self.kqp.snap)
+            except solvers.SolverError as exc:
+                self._model_failed(exc)
+        elif code == F.STOP_NONFINITE_Q:
+            self._fail("diverged", f"{self.config.model}: q̇ non-finite at t = {t:.4g} s")
+        elif code == F.STOP_ABORT:
+            self._lost_track(float(self._ls[F.L_ERROR]), t - self.config.dt)
+        elif code == F.STOP_LIMIT:
+            self._fail("limit", self._limit_message())
+        elif code == F.STOP_END:
+            self._finish()
 
     def run(self, progress: bool = False) -> ExperimentResult:
         """Reset and run to T (or failure), recording every sample."""
         self.reset()
         K = self.config.steps
         n = self.n
-        t = np.full(K + 1, np.nan)
-        q = np.full((K + 1, n), np.nan)
-        qd = np.full((K + 1, n), np.nan)
-        w = np.full((K + 1, 3), np.nan)
-        p = np.full((K + 1, 3), np.nan)
-        res = np.full(K + 1, np.nan)
-        sig = np.full(K + 1, np.nan)
-        self._rec = (t, q, qd, w, p, res, sig)
+        rec = self._rec = np.full((K + 1, F.record_columns(n)), np.nan)
+        if self._fused is not None:
+            self._fused.rec = rec
         bar = None
         if progress:
             from tqdm import tqdm
@@ -340,7 +330,11 @@ class Experiment:
                     bar.update(taken)
         finally:
             self._rec = None
+            if self._fused is not None:
+                self._fused.rec = None
         wall = time.perf_counter() - tic
         if bar is not None:
             bar.close()
-        return ExperimentResult.from_arrays(self, t, q, qd, w, p, res, sig, wall)
+        cols = np.split(rec, np.cumsum((1, n, n, 3, 3, 1)), axis=1)
+        t, q, qd, w, p, res, sig = (np.ascontiguousarray(c) for c in cols)
+        return ExperimentResult.from_arrays(self, t[:, 0], q, qd, w, p, res[:, 0], sig[:, 0], wall)

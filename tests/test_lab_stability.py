@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.lab.session import stability_notes
+from app.lab.runs import stability_notes
 from robots.control import ExperimentConfig
 
 
