@@ -34,6 +34,49 @@ from .tvqp import Snapshot
 
 
 @njit(cache=True, fastmath=False)
+def _row_dot(C, k, x):
+    """C[k] · x, skipping zero coefficients (exact for finite x, see :func:`fb_residual`)."""
+    s = 0.0
+    for j in range(x.shape[0]):
+        c = C[k, j]
+        if c != 0.0:
+            s += c * x[j]
+    return s
+
+
+@njit(cache=True, fastmath=False)
+def _linear_rows(H, rho, A, b, C, y, out):
+    """out[:n+m] = [H x + ρ + Aᵀφ + Cᵀψ; A x − b] (eq. 3 rows 1–2).
+
+    The same map with (Ḣ, ρ̇, Ȧ, ḃ, Ċ) gives the first n + m rows of ∂ε/∂t = N y + σ (eq. 7).
+    """
+    n = H.shape[0]
+    m = A.shape[0]
+    p = C.shape[0]
+    x = y[:n]
+    phi = y[n:n + m]
+    psi = y[n + m:]
+    for i in range(n):
+        s = rho[i]
+        for j in range(n):
+            h = H[i, j]
+            if h != 0.0:
+                s += h * x[j]
+        for k in range(m):
+            s += A[k, i] * phi[k]
+        for k in range(p):
+            c = C[k, i]
+            if c != 0.0:
+                s += c * psi[k]
+        out[i] = s
+    for k in range(m):
+        s = -b[k]
+        for j in range(n):
+            s += A[k, j] * x[j]
+        out[n + k] = s
+
+
+@njit(cache=True, fastmath=False)
 def fb_residual(H, rho, A, b, C, d, y, tau, eps, w1, w2):
     """Fill eps (=ε) and the FB diagonals w1 = 1 − Π₁, w2 = 1 − Π₂ (length p). Returns ‖ε‖₂.
 
@@ -46,32 +89,10 @@ def fb_residual(H, rho, A, b, C, d, y, tau, eps, w1, w2):
     m = A.shape[0]
     p = C.shape[0]
     x = y[:n]
-    phi = y[n:n + m]
     psi = y[n + m:]
-    for i in range(n):  # --- stationarity row block ---
-        s = rho[i]
-        for j in range(n):
-            h = H[i, j]
-            if h != 0.0:
-                s += h * x[j]
-        for k in range(m):
-            s += A[k, i] * phi[k]
-        for k in range(p):
-            c = C[k, i]
-            if c != 0.0:
-                s += c * psi[k]
-        eps[i] = s
-    for k in range(m):  # --- equality row block ---
-        s = -b[k]
-        for j in range(n):
-            s += A[k, j] * x[j]
-        eps[n + k] = s
+    _linear_rows(H, rho, A, b, C, y, eps)  # stationarity and equality row blocks
     for k in range(p):  # --- complementarity row block (perturbed Fischer–Burmeister) ---
-        cx = 0.0
-        for j in range(n):
-            c = C[k, j]
-            if c != 0.0:
-                cx += c * x[j]
+        cx = _row_dot(C, k, x)
         u = d[k] - cx
         v = psi[k]
         nn = np.sqrt(u * u + v * v + tau)
@@ -91,32 +112,9 @@ def fb_dedt(dH, drho, dA, db, dC, dd, y, w1, dedt):
     m = dA.shape[0]
     p = dC.shape[0]
     x = y[:n]
-    phi = y[n:n + m]
-    psi = y[n + m:]
-    for i in range(n):
-        ds = drho[i]
-        for j in range(n):
-            h = dH[i, j]
-            if h != 0.0:
-                ds += h * x[j]
-        for k in range(m):
-            ds += dA[k, i] * phi[k]
-        for k in range(p):
-            c = dC[k, i]
-            if c != 0.0:
-                ds += c * psi[k]
-        dedt[i] = ds
-    for k in range(m):
-        ds = -db[k]
-        for j in range(n):
-            ds += dA[k, j] * x[j]
-        dedt[n + k] = ds
+    _linear_rows(dH, drho, dA, db, dC, y, dedt)  # N y + σ: the same blocks with Ḣ, ρ̇, Ȧ, ḃ, Ċ
     for k in range(p):  # (Π₁ − I) Ċ x + (I − Π₁) ḋ; −(1 − π) == π − 1 exactly in IEEE arithmetic
-        dcx = 0.0
-        for j in range(n):
-            c = dC[k, j]
-            if c != 0.0:
-                dcx += c * x[j]
+        dcx = _row_dot(dC, k, x)
         dedt[n + m + k] = -w1[k] * dcx + w1[k] * dd[k]
 
 
