@@ -20,10 +20,16 @@ import solvers
 from solvers import INTEGRATORS, MODELS, NOISE_KINDS, ModelParams
 
 from .kinematic_qp import LIMIT_CENTERS, TASKS
+from .obstacles import check_base_clear, parse_obstacles
 from .paths import PATHS
 from .specs import ROBOTS, SPECS
 
 JOINT_LIMIT_PRESETS = ("robot", "paper")
+TRACKS = ("position", "pose")  # the end-effector task (robots.tasks; pose: ours)
+PLANTS = ("kinematic", "mujoco")  # what the command drives (robots.plant; mujoco: ours)
+# fields of ours that to_dict leaves out while they hold their default (a sweep row's config hash from
+# before they existed is unchanged)
+_OMIT_AT_DEFAULT = {"track": "position", "obstacles": None, "safety_distance": 0.02, "plant": "kinematic"}
 
 
 def is_waypoint_file(path) -> bool:
@@ -168,6 +174,18 @@ class ExperimentConfig:
     start_side: str = _f("upper", "which limit of start_joint the start pose sits beside (ours)",
                          ("lower", "upper"), ours=True)
     start_margin: float = _f(0.05, "distance of start_joint from its limit at t = 0 [rad] (ours)", ours=True)
+    # --- your own task and plant (ours; robots.tasks, robots.obstacles, robots.plant) --------------
+    track: str = _f("position", "end-effector task: position = eq. (26)'s 3-D position (the paper); pose = "
+                    "position and orientation, 6 rows (ours)", TRACKS, ours=True, ours_choices=("pose",),
+                    group="Beyond the paper")
+    obstacles: str | None = _f(None, "spheres the arm keeps safety_distance from (ours): 'x,y,z,r;…' in the "
+                               "base frame [m]; a moving one 'x,y,z,r@vx,vy,vz' [m/s] (robots.obstacles)",
+                               ours=True, group="Beyond the paper")
+    safety_distance: float = _f(0.02, "d_s [m] kept between the arm's collision geometry and every obstacle "
+                                "(ours; the velocity damper ḋ ≥ −ξ(d − d_s))", ours=True, group="Beyond the paper")
+    plant: str = _f("kinematic", "the plant the command drives: kinematic = q ← q + dt·u (the paper's loop); "
+                    "mujoco = a simulated arm with joint servos, gravity and contacts (ours)", PLANTS, ours=True,
+                    ours_choices=("mujoco",), group="Beyond the paper")
     # --- your own arm and path (ours; robots.arms, robots.waypoints, README "Your own arm and path")
     urdf: str | None = _f(None, "a URDF file of a fixed-base serial arm (ours): replaces robot; needs ee_frame",
                           ours=True, group="Your arm")
@@ -243,6 +261,16 @@ class ExperimentConfig:
             v = getattr(self, name)
             if v is not None and not isinstance(v, str):
                 raise ValueError(f"{name} must be text (comma-separated where it is a list) or None, got {v!r}")
+        check_base_clear(parse_obstacles(self.obstacles))  # malformed, NaN/inf, r ≤ 0, base inside: ValueError
+        if self.track != "position":  # UNBUILT-TRACK (the tasks work removes this line)
+            raise ValueError(f"track {self.track!r} is not built yet; valid: position")
+        if self.obstacles:  # UNBUILT-OBSTACLES (the tasks work removes this line)
+            raise ValueError("obstacles are parsed but not yet part of the TVQP; leave obstacles empty")
+        if self.plant != "kinematic":  # UNBUILT-PLANT (the physics work removes this line)
+            raise ValueError(f"plant {self.plant!r} is not built yet; valid: kinematic")
+        sd = self.safety_distance
+        if isinstance(sd, bool) or not (isinstance(sd, (int, float)) and math.isfinite(sd) and sd >= 0):
+            raise ValueError(f"safety_distance must be a finite number ≥ 0 [m], got {sd!r}")
         if self.urdf is not None and not self.ee_frame:
             raise ValueError(f"ee_frame: give the end-effector frame of urdf {self.urdf} (--ee-frame NAME)")
         return self
@@ -285,6 +313,9 @@ class ExperimentConfig:
         d = asdict(self)
         if d["activation"] is None:
             del d["activation"]
+        for name, default in _OMIT_AT_DEFAULT.items():
+            if d[name] == default:
+                del d[name]
         if d["model_args"]:
             d["model_args"] = [list(kv) for kv in d["model_args"]]
         else:
