@@ -151,11 +151,13 @@ def _self_check(trials: int = 40) -> bool:
         d = 0.65 * rng.uniform(0.1, 1.0, 2 * n)
         direct.A[:m], direct.A[m:] = J, np.vstack([np.eye(n), -np.eye(n)])
         direct.bu[:m], direct.bu[m:], direct.bl[:m] = b, d, b
-        before = (direct.A.copy(), direct.bu.copy(), direct.bl.copy(), direct.sense.copy(), H.copy(), f.copy())
+        # annotated: mypy would otherwise join the tuple's array types (shape, dtype) into ``object``
+        before: tuple[np.ndarray, ...] = (direct.A.copy(), direct.bu.copy(), direct.bl.copy(),
+                                          direct.sense.copy(), H.copy(), f.copy())
         x0, _, flag0, info = daqp.solve(H, f, direct.A, direct.bu, direct.bl, direct.sense,
                                         primal_tol=1e-10, eps_prox=0.0)
         flag = solve(direct.handle)
-        after = (direct.A, direct.bu, direct.bl, direct.sense, H, f)
+        after: tuple[np.ndarray, ...] = (direct.A, direct.bu, direct.bl, direct.sense, H, f)
         if flag != flag0 or not all(np.array_equal(u, v) for u, v in zip(before, after, strict=True)):
             return False
         if flag == 1 and not (np.array_equal(direct.x, x0) and np.array_equal(direct.lam, info["lam"])):

@@ -107,23 +107,42 @@ def test_workers_with_other_sources_are_refused(monkeypatch):
             engine.check_workers(client)
 
 
+# The sweep CLI, its main loop held after the HOLD-th stored row until the signal comes (an event, not
+# the wall clock: the remaining tasks may finish meanwhile, but the loop cannot store them and end).
+_HELD_SWEEP = """
+import os, pathlib, sys, time
+from app.sweep import store
+from app.sweep.__main__ import main
+add, hold, marker = store.ResultStore.add, int(os.environ["HOLD"]), pathlib.Path(os.environ["MARKER"])
+def held_add(self, row):
+    add(self, row)
+    if len(self.rows) == hold:
+        marker.write_text("stored")
+        while True:  # until SIGINT raises KeyboardInterrupt here, in the sweep's main loop
+            time.sleep(0.05)
+store.ResultStore.add = held_add
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_ctrl_c_keeps_rows_and_the_same_command_resumes(tmp_path):
-    out = tmp_path / "o"
+    out, marker, hold = tmp_path / "o", tmp_path / "stored", 3
     args = ["--grid", "seed=0..23", "--set", "dt=1e-4", "--set", "duration=0.5", "--set", "period=10",
             "--workers", "2", "--out", str(out), "--no-progress"]
-    proc = subprocess.Popen([sys.executable, "-m", "app.sweep", *args], cwd=ROOT, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    csv = out / "results.csv"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (csv.exists() and len(csv.read_text().splitlines()) >= 3):
+    proc = subprocess.Popen([sys.executable, "-c", _HELD_SWEEP, *args], cwd=ROOT,
+                            env=_env(HOLD=str(hold), MARKER=str(marker)), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 300  # a cold numba cache on a loaded machine: the compile comes first
+    while not marker.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
+    assert marker.exists(), f"no row stored (exit {proc.poll()})"
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the whole process group, workers too
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "re-run the same command to resume" in err
     assert "KeyboardInterrupt" not in err  # the workers ignore SIGINT; the sweep stops them
     kept = read_rows(out)
-    assert 2 <= len(kept) < 24
+    assert len(kept) == hold  # exactly the rows stored before the signal
     import pyarrow.parquet as pq
 
     assert pq.read_table(out / "results.parquet").num_rows == len(kept)  # written on the way out

@@ -1,10 +1,13 @@
 """The wheel is the product (issue 16): built, installed into a fresh venv, its console scripts run
 from a folder outside the checkout, with the wheel's own copy of the packages (not the checkout's).
 
-The venv is made with ``--system-site-packages`` so the dependencies already installed are reused
-(no network) and the wheel is installed with ``--no-deps``. The checkout's editable install in the
-system site-packages could shadow the wheel: every check says which copy ran (``python -v`` lists
-the files each import came from).
+The venv reuses the dependencies the running interpreter already has (no network; the wheel is
+installed with ``--no-deps``): a ``.pth`` file in its site-packages adds the running interpreter's
+purelib and platlib as site directories (their own ``.pth`` files run, as pin's cmeel prefix needs),
+whatever that interpreter is: the system's, or a venv's (``--system-site-packages`` would reach the
+*base* interpreter's packages instead, and miss a venv's). Those directories come after the venv's
+own, and the checkout's editable install there could still shadow the wheel: every check says which
+copy ran (``python -v`` lists the files each import came from).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import json
 import os
 import subprocess
 import sys
+import sysconfig
 import time
 import urllib.request
 import zipfile
@@ -36,6 +40,24 @@ def _run(cmd, cwd, env, timeout=600, check=True) -> subprocess.CompletedProcess:
     return p
 
 
+def _outer_site_pth() -> str:
+    """One ``.pth`` line: the running interpreter's purelib and platlib as site directories of the venv."""
+    paths = sysconfig.get_paths()
+    dirs = list(dict.fromkeys(str(Path(paths[k]).resolve()) for k in ("purelib", "platlib")))
+    return f"import site; [site.addsitedir(d) for d in {dirs!r}]\n"
+
+
+def test_the_venv_sees_the_running_interpreters_packages(venv):
+    bindir, site, env, run_dir, _ = venv
+    code = "import json, viser, pinocchio, numba; print(json.dumps([viser.__file__, pinocchio.__file__]))"
+    files = json.loads(_run([bindir / "python", "-c", code], cwd=run_dir, env=env).stdout)
+    import pinocchio
+    import viser
+
+    ours = [viser.__file__, pinocchio.__file__]
+    assert [Path(f).resolve() for f in files] == [Path(f).resolve() for f in ours]  # this interpreter's copies
+
+
 @pytest.fixture(scope="module")
 def venv(tmp_path_factory):
     """(bin dir, site-packages, env, run dir, wheel path): the wheel installed in a fresh venv."""
@@ -44,11 +66,12 @@ def venv(tmp_path_factory):
     env.update(TVQP_OFFLINE="1", MPLBACKEND="Agg", PIP_DISABLE_PIP_VERSION_CHECK="1")
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", root / "dist", REPO], cwd=root, env=env)
     (whl,) = (root / "dist").glob("tvqp_lab-*.whl")
-    _run([sys.executable, "-m", "venv", "--system-site-packages", root / "venv"], cwd=root, env=env)
+    _run([sys.executable, "-m", "venv", root / "venv"], cwd=root, env=env)
     bindir = root / "venv" / "bin"
-    _run([bindir / "python", "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", whl], cwd=root, env=env)
     site = Path(_run([bindir / "python", "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                      cwd=root, env=env).stdout.strip())
+    (site / "zz_running_interpreter.pth").write_text(_outer_site_pth())
+    _run([bindir / "python", "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", whl], cwd=root, env=env)
     env["PATH"] = f"{bindir}{os.pathsep}{env.get('PATH', '')}"
     run_dir = root / "elsewhere"
     run_dir.mkdir()
