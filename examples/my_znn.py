@@ -1,6 +1,6 @@
 """An example network plugin: a ZNN with a linear-plus-saturation activation and its own parameters.
 
-    python -m solvers.check examples/my_znn.py                     # the check (ẏ, eq. 25, a robot run)
+    python -m robots.check examples/my_znn.py                      # the check (ẏ, eq. 25, a robot run)
     python -m app --headless --plugin examples/my_znn.py --model my-znn --set beta=2 --json
     python -m app --plugin examples/my_znn.py --also my-znn,qp    # in the lab, next to the exact QP
 

@@ -256,6 +256,7 @@ def position_sigma_min(model: pin.Model, frame_id: int, q: np.ndarray) -> float:
     return float(np.linalg.svd(J, compute_uv=False)[-1])
 
 
+# (alike waypoints.read_waypoints' cell loop by shape: each names its own place in its message: item i / row, column)
 def parse_floats(text: str, what: str) -> list[float]:
     """``"v1,v2,…"`` → floats; ValueError naming ``what`` and the bad item."""
     out = []

@@ -26,6 +26,7 @@ from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_SINGULAR_POSE, loop_blo
  T_QBUF, T_QBUF_SIZE, T_HANDLE, T_HANDLE_SIZE, T_SIZE) = range(18)
 
 
+# (two intrinsics alike by shape: numba types an intrinsic's signature once, so one per pointer type)
 @intrinsic
 def _f64_pointer(typingctx, addr):
     """A float64* from an address (int64)."""

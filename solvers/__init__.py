@@ -13,7 +13,7 @@ Layout, after the paper's concepts:
   network   the model API: a network is a declaration (family, activation, gain, parameters)
   networks  the shipped networks, one declaration per file (and compose: a ZNN/GNN with any activation)
   activations, gains  the activation library Φ and the gains γ(t) (docs/MODELS.md)
-  plugins   loading a network from a file, a module or an entry point; check: python -m solvers.check
+  plugins   loading a network from a file, a module or an entry point; python -m solvers.check, robots.check
   codegen   each network's compiled stage functions, generated from its declaration and cached
   integrators  forward Euler (the paper's), RK4, Taylor–Zhang (ours); rk45 via scipy in simulate()
 """

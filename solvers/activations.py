@@ -131,6 +131,7 @@ def linear(t, dt, x, prm, o, out):
         out[i] = x[i]
 
 
+# (the activations are alike by shape: one compiled function per registry entry, by design)
 @register("power", (R_POWER,), "Y. Zhang, S. S. Ge, IEEE Trans. Neural Netw. 16(6), 2005")
 @njit(cache=True)
 def power(t, dt, x, prm, o, out):

@@ -1,4 +1,5 @@
-"""``python -m solvers.check my_model.py [MORE.py …]``: the check of a new network (docs/MODELS.md).
+"""``python -m solvers.check my_model.py [MORE.py …]``: the solver side of the check of a new network
+(docs/MODELS.md); ``python -m robots.check`` runs the same checks and then the robot run.
 
 For each network the file declares (a file path, a module name, or a registered model name):
 
@@ -12,8 +13,8 @@ For each network the file declares (a file path, a module name, or a registered 
 3. eq. (25): the §4 problem at the paper's settings (γ = 2, t_c = 1 s, Δt = 1e-3 s, y₀ = 0, δ = 0,
    10 s): ‖ε‖ at t_c, its median after t_c, at the end, and the time from which it stays below 1e-3
    (the convergence summary); passes when the run finishes with finite ‖ε‖;
-4. robot: 0.05 s of the §5 Panda heart, period 10 s (robots.control.Experiment; skipped with a message when
-   robots/Pinocchio are not available).
+4. robot: 0.05 s of the §5 Panda heart, period 10 s: ``robots.check`` (``python -m robots.check``) passes it
+   to :func:`main` as an extra step; solvers/ imports nothing from robots/ or app/.
 
 Prints a table of what passed; exit code 0 when everything passed, 1 otherwise, 2 for a usage error.
 """
@@ -24,6 +25,7 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -140,29 +142,17 @@ def eq25_summary(name: str, t_end: float = 10.0) -> tuple[bool, str]:
                   f"end {r[-1]:.2e}, below 1e-3 from {stay}")
 
 
-def robot_run(name: str, duration: float = 0.05) -> tuple[bool | None, str]:
-    """0.05 s of the §5 Panda heart (None: skipped, robots unavailable)."""
-    try:
-        from robots.control import Experiment, ExperimentConfig
-        from robots.loading import load_robot
-    except ImportError as exc:
-        return None, f"skipped: robots not available ({exc})"
-    try:
-        robot = load_robot("panda", offline=True)
-    except Exception as exc:  # noqa: BLE001 - no robot model on this machine: skipped, not failed
-        return None, f"skipped: Panda not available ({exc})"
-    cfg = ExperimentConfig(model=name, duration=duration, period=10.0, offline=True)  # the heart at T = 10 s
-    res = Experiment(cfg, robot).run()
-    s = res.summary()
-    ok = res.status == "done"
-    return ok, f"{res.status}: max tracking error {s['max_tracking_error_m']:.2e} m, {s['steps']} steps"
+Step = Callable[[str], tuple[bool | None, str]]  # model name → (passed; None: skipped, message)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m solvers.check", description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None, steps: Sequence[tuple[str, Step]] = (),
+         prog: str = "python -m solvers.check") -> int:
+    """Run the checks of every network named in ``argv``, then each of ``steps`` (label, function)
+    unless --no-robot; print the table. 0: all passed, 1: a check failed, 2: a usage error."""
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     ap.add_argument("plugins", nargs="+", metavar="FILE|MODULE|MODEL",
                     help="a plugin file, a module name, or a registered model name")
-    ap.add_argument("--no-robot", action="store_true", help="skip the robot run")
+    ap.add_argument("--no-robot", action="store_true", help="skip the robot run (python -m robots.check)")
     ap.add_argument("--t-end", type=float, default=10.0, help="eq. (25) horizon [s] (default 10)")
     try:
         a = ap.parse_args(argv)
@@ -197,9 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((name, "ẏ vs numpy", ok_rhs, msg))
         ok_eq, msg = eq25_summary(name, a.t_end)
         rows.append((name, "eq. (25), §4", ok_eq, msg))
-        if not a.no_robot:
-            rok, msg = robot_run(name)
-            rows.append((name, "robot (Panda heart 0.05 s)", rok, msg))
+        for label, step in () if a.no_robot else steps:
+            rok, msg = step(name)
+            rows.append((name, label, rok, msg))
     w = max(len(r[0]) for r in rows)
     for model, what, ok, msg in rows:
         mark = "PASS" if ok else ("skip" if ok is None else "FAIL")

@@ -126,6 +126,7 @@ def lu_solve_aug(F, nr, out):
     return SOLVE_OK
 
 
+# (its back-substitution is alike lu_solve_aug's by shape: one loop each, inlined for numba's speed)
 @njit(cache=True)
 def cholesky_solve_aug(F, nr, out):
     """Solve F[:nr, :nr] z = F[:nr, nr] for symmetric F by Cholesky (lower triangle, in place).

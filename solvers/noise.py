@@ -106,6 +106,7 @@ class ConstantNoise(Noise):
         return f"{self.value:g}"
 
 
+# (the noise classes are alike by shape: one class per noise model of §4, each with the same interface)
 class CosineNoise(Noise):
     """δ(t) = a·cos t in every component (§4 uses a = 0.2)."""
 

@@ -273,7 +273,7 @@ def test_model_choices_follow_the_registry():
 
 # ------------------------------------------------------------------------------------------ the example
 def test_example_passes_the_check():
-    r = subprocess.run([sys.executable, "-m", "solvers.check", str(EXAMPLE)], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "robots.check", str(EXAMPLE)], capture_output=True, text=True,
                        env=ENV, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
     lines = r.stdout.splitlines()
