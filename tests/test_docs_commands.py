@@ -136,3 +136,20 @@ def test_the_quick_commands_run(page, command):
     assert r.returncode == 0, f"{page}: `{command}` exited {r.returncode}\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
     if words[-1] == "--help":
         assert r.stdout.lstrip().startswith("usage"), r.stdout[:300]
+
+
+# pages other branches of issue 21 add (the README's table links them already); drop a name once merged
+PENDING = {"docs/TASKS.md", "docs/PHYSICS.md", "docs/WORKBENCH.md", "docs/REPRODUCE.md"}
+
+
+def test_every_relative_link_and_image_resolves():
+    bad = []
+    for page in PAGES:
+        for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
+            if re.match(r"^[a-z]+:", target) or target.startswith("#"):
+                continue
+            path = (page.parent / target.split("#", 1)[0]).resolve()
+            rel = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+            if not path.exists() and rel not in PENDING:
+                bad.append(f"{page.relative_to(ROOT)}: {target}")
+    assert not bad, bad
