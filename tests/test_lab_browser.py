@@ -22,6 +22,20 @@ import pytest
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+# viser's client shows "Software WebGL rendering detected" (viser/client/src/BrowserWarning.tsx)
+# when the renderer string of WebGL's WEBGL_debug_renderer_info extension names a software renderer,
+# as swiftshader does here. The screenshots hide that extension from the page (viser then skips its
+# check and logs "software rendering detection skipped"), so the notice is never shown.
+NO_SOFTWARE_WEBGL_NOTICE = """(() => {
+  for (const C of [self.WebGLRenderingContext, self.WebGL2RenderingContext]) {
+    if (!C) continue;
+    const get = C.prototype.getExtension;
+    C.prototype.getExtension = function (name) {
+      return name === "WEBGL_debug_renderer_info" ? null : get.call(this, name);
+    };
+  }
+})();"""
+SOFTWARE_WEBGL_NOTICE = "Software WebGL rendering detected"
 MODELS = ["sptc-an-foznn", "sptc-nt-znn", "qp"]
 IN_CI = os.environ.get("CI", "").lower() == "true"
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,6 +105,7 @@ def test_lab_in_chromium(lab_server, tmp_path):
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1200, "height": 800})
+            page.add_init_script(NO_SOFTWARE_WEBGL_NOTICE)  # the screenshot without viser's notice
             errors: list[str] = []
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto(url)
@@ -208,6 +223,7 @@ def test_lab_in_chromium(lab_server, tmp_path):
                 return best; }""")
             assert box and box["width"] > 300 and box["height"] > 300, box
             shot = out_dir / "lab.png"
+            assert page.get_by_text(SOFTWARE_WEBGL_NOTICE).count() == 0
             page.screenshot(path=str(shot))
             log(f"screenshot saved: {shot}")
             img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)

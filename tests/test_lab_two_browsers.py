@@ -8,9 +8,11 @@
   options. Each is refused: the server keeps the last valid value and both pages show it. Neither
   page loses its connection (the server's client ids are the same, no new connection, and each
   page's panel still says "Connected").
-* Seven models (the six Table 1 networks and qp) at 1400×900: the 3D canvas is the size the layout
-  geometry assumes (``app.lab.layout.CANVAS_PX``, tests/test_lab_layout.py), and a screenshot is
-  saved (to $LAB_SCREENSHOT_DIR, else pytest's tmp dir; the README's static/screenshot-7models.png).
+* Seven models (the six Table 1 networks and qp) at 1400×900, and the README's four side by side:
+  the 3D canvas is the size the layout geometry assumes (``app.lab.layout.CANVAS_PX``,
+  tests/test_lab_layout.py), and a screenshot is saved without viser's "Software WebGL rendering"
+  notice (to $LAB_SCREENSHOT_DIR, else pytest's tmp dir; ``LAB_SCREENSHOT_DIR=static`` retakes the
+  README's static/screenshot-7models.png and static/screenshot.png).
 """
 
 from __future__ import annotations
@@ -24,9 +26,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.test_lab_browser import CHROMIUM, CHROMIUM_ARGS, _require, wait_for
+from tests.test_lab_browser import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    NO_SOFTWARE_WEBGL_NOTICE,
+    SOFTWARE_WEBGL_NOTICE,
+    _require,
+    wait_for,
+)
 
 TABLE1_AND_QP = ["fo-gnn", "pragnn", "sptc-nt-znn", "nifznn", "ptc-foznn", "sptc-an-foznn", "qp"]
+SIDE_BY_SIDE = ["sptc-an-foznn", "sptc-nt-znn", "ptc-foznn", "qp"]  # the README: python -m app --also …
 
 
 def _playwright():
@@ -203,22 +213,27 @@ def test_two_pages_share_edits_and_survive_bad_values(two_model_lab, tmp_path):
 
 @pytest.mark.browser
 @pytest.mark.slow
-def test_seven_models_at_1400x900(tmp_path):
+@pytest.mark.parametrize(("models", "steps", "name"), [(TABLE1_AND_QP, 3000, "screenshot-7models.png"),
+                                                      (SIDE_BY_SIDE, 60000, "screenshot.png")],
+                         ids=["seven-models", "side-by-side"])
+def test_screenshots_at_1400x900(tmp_path, models, steps, name):
     sync_playwright = _playwright()
     from PIL import Image
 
     from app.lab import layout as L
 
-    lab, loop, server, url = _serve(TABLE1_AND_QP)
+    lab, loop, server, url = _serve(models)
     out_dir = Path(os.environ.get("LAB_SCREENSHOT_DIR", tmp_path))
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
-        lab.session.single_step(3000)  # 0.3 s of the heart: a trace in every lens
-        wait_for(lambda: lab.runs[0].exp.k >= 3000 or not lab.runs[0].active, 120, "3000 steps")
+        lab.session.single_step(steps)  # 0.3 s (6 s) of the heart: a trace in every lens
+        # (the stepping process compiles the models first when numba's cache is cold: minutes under load)
+        wait_for(lambda: lab.runs[0].exp.k >= steps or not lab.runs[0].active, 600 + steps / 100, f"{steps} steps")
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             try:
                 page = browser.new_page(viewport={"width": L.WINDOW_PX[0], "height": L.WINDOW_PX[1]})
+                page.add_init_script(NO_SOFTWARE_WEBGL_NOTICE)
                 page.goto(url)
                 page.get_by_text("Run #", exact=False).first.wait_for(timeout=90_000)
                 wait_for(lambda: len(lab.server.get_clients()) == 1, 20, "the client")
@@ -232,18 +247,19 @@ def test_seven_models_at_1400x900(tmp_path):
                     return best; }""")
                 # the canvas the layout test projects onto
                 assert (round(box["width"]), round(box["height"])) == L.CANVAS_PX, box
-                for m in TABLE1_AND_QP:  # the scoreboard lists every model
+                for m in models:  # the scoreboard lists every model
                     from app.lab.readouts import display_name
 
                     page.locator("td").filter(has_text=display_name(m)).first.wait_for(timeout=20_000)
                 time.sleep(5)  # the label images and the lens traces arrive
-                shot = out_dir / "screenshot-7models.png"
+                shot = out_dir / name
+                assert page.get_by_text(SOFTWARE_WEBGL_NOTICE).count() == 0
                 page.screenshot(path=str(shot), timeout=180_000)
             finally:
                 browser.close()
         img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
         assert img.shape[:2] == (L.WINDOW_PX[1], L.WINDOW_PX[0]) and img[:, :L.CANVAS_PX[0]].std() > 5.0
-        assert all(a.label.visible and a.label_text for a in lab.scene.arms) and len(lab.scene.arms) == 7
+        assert all(a.label.visible and a.label_text for a in lab.scene.arms) and len(lab.scene.arms) == len(models)
     finally:
         loop.stop()
         loop.join(5.0)

@@ -132,7 +132,8 @@ def test_ctrl_c_keeps_rows_and_the_same_command_resumes(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", _HELD_SWEEP, *args], cwd=ROOT,
                             env=_env(HOLD=str(hold), MARKER=str(marker)), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 300  # a cold numba cache on a loaded machine: the compile comes first
+    # a safety net only: on a cold numba cache (a fresh clone) both workers compile first, minutes under load
+    deadline = time.monotonic() + 900
     while not marker.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert marker.exists(), f"no row stored (exit {proc.poll()})"

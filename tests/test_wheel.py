@@ -44,7 +44,8 @@ def _outer_site_pth() -> str:
     """One ``.pth`` line: the running interpreter's purelib and platlib as site directories of the venv."""
     paths = sysconfig.get_paths()
     dirs = list(dict.fromkeys(str(Path(paths[k]).resolve()) for k in ("purelib", "platlib")))
-    return f"import site; [site.addsitedir(d) for d in {dirs!r}]\n"
+    # one line, run by site.addpackage with exec: plain calls (a comprehension would not see ``site``)
+    return "import site; " + "; ".join(f"site.addsitedir({d!r})" for d in dirs) + "\n"
 
 
 def test_the_venv_sees_the_running_interpreters_packages(venv):
