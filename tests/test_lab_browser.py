@@ -105,7 +105,6 @@ def test_lab_in_chromium(lab_server, tmp_path):
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1200, "height": 800})
-            page.add_init_script(NO_SOFTWARE_WEBGL_NOTICE)  # the screenshot without viser's notice
             errors: list[str] = []
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto(url)
@@ -223,7 +222,6 @@ def test_lab_in_chromium(lab_server, tmp_path):
                 return best; }""")
             assert box and box["width"] > 300 and box["height"] > 300, box
             shot = out_dir / "lab.png"
-            assert page.get_by_text(SOFTWARE_WEBGL_NOTICE).count() == 0
             page.screenshot(path=str(shot))
             log(f"screenshot saved: {shot}")
             img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)

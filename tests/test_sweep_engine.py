@@ -138,7 +138,11 @@ def test_ctrl_c_keeps_rows_and_the_same_command_resumes(tmp_path):
         time.sleep(0.05)
     assert marker.exists(), f"no row stored (exit {proc.poll()})"
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the whole process group, workers too
-    _, err = proc.communicate(timeout=60)
+    try:  # the sweep closes its cluster first: a worker busy in a compile (cold cache, loaded machine) is slow to go
+        _, err = proc.communicate(timeout=300)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
     assert proc.returncode == 130, err
     assert "interrupted" in err and "re-run the same command to resume" in err
     assert "KeyboardInterrupt" not in err  # the workers ignore SIGINT; the sweep stops them
