@@ -22,6 +22,20 @@ import pytest
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+# viser's client shows "Software WebGL rendering detected" (viser/client/src/BrowserWarning.tsx)
+# when the renderer string of WebGL's WEBGL_debug_renderer_info extension names a software renderer,
+# as swiftshader does here. The screenshots hide that extension from the page (viser then skips its
+# check and logs "software rendering detection skipped"), so the notice is never shown.
+NO_SOFTWARE_WEBGL_NOTICE = """(() => {
+  for (const C of [self.WebGLRenderingContext, self.WebGL2RenderingContext]) {
+    if (!C) continue;
+    const get = C.prototype.getExtension;
+    C.prototype.getExtension = function (name) {
+      return name === "WEBGL_debug_renderer_info" ? null : get.call(this, name);
+    };
+  }
+})();"""
+SOFTWARE_WEBGL_NOTICE = "Software WebGL rendering detected"
 MODELS = ["sptc-an-foznn", "sptc-nt-znn", "qp"]
 IN_CI = os.environ.get("CI", "").lower() == "true"
 ROOT = Path(__file__).resolve().parents[1]
