@@ -4,7 +4,9 @@ A robot arm follows a target path (paper §5) while a recurrent network solves t
 TVQP of eq. (26)–(27) on line; several networks run side by side, each on its own arm (row layout)
 or on one base (overlay), with an error lens that magnifies the tracking error.
 
-  session.py   the runs, applying settings, pacing, lock-step, single step, reset, rates (no viser)
+  session.py   the runs, applying settings, commands, reset, rates (no viser)
+  stepping.py  the session's stepping: lock-step, pacing to real time, history rows, loop
+  robot_loads.py  the session's robots, loaded in a background thread
   history.py   the bounded run history (ring buffer) behind plots, trails, lens and exports
   controls.py  the controls, generated from ExperimentConfig field metadata; paper preset, status line;
                the Guard that refuses a browser's invalid value before viser broadcasts it
@@ -18,7 +20,11 @@ or on one base (overlay), with an error lens that magnifies the tracking error.
   replay.py    the HTML replay: viser's recorded scene with the residual and tracking-error plots in sync
   errors.py    the lab's error log (tracebacks to stderr and the page)
   memory.py    glibc's malloc arenas capped, free pages trimmed after exports and replays
-  view.py      Lab: the page around a Session
+  view.py      Lab: the page around a Session (update: apply, step, push)
+  gui.py       the Lab's panel: folders and controls, each next to its handler
+  uploads.py   the Lab's uploads (URDF, waypoints CSV)
+  push.py      the Lab's frames: scene, labels, plots, readouts in one batch
+  downloads.py the Lab's exports and replay requests
   server.py    LabLoop, the flags and main()
 """
 

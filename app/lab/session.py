@@ -32,27 +32,22 @@ is injectable (``clock``, seconds, monotonic), and so is the robot loader.
 from __future__ import annotations
 
 import dataclasses
-import logging
-import math
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
 
-import numpy as np
-
 from robots.control import Experiment, ExperimentConfig
-from robots.loading import arm_key, load_arm, load_robot
+from robots.loading import load_robot
 
 from .errors import ErrorLog
 from .history import History
-from .runs import NUMERICAL_ERRORS, Run, consistency_warnings, stability_notes
+from .robot_loads import RobotLoads
+from .runs import Run, consistency_warnings, stability_notes
+from .stepping import EARLY_STEPS, SAMPLES_PER_SECOND, SPEEDS, Stepping, startup_log
 
-SPEEDS: dict[str, float] = {"0.01×": 0.01, "0.1×": 0.1, "0.25×": 0.25, "1×": 1.0, "4×": 4.0, "max": math.inf}
-EARLY_STEPS = 50  # record every step for the first steps (the t_c = 0.01 s transient)
-SAMPLES_PER_SECOND = 100  # history rows per simulated second after EARLY_STEPS
 Source = Callable[[], tuple[ExperimentConfig, list[str]]]
-startup_log = logging.getLogger("app.lab.startup")  # compile progress and the first step (server: INFO)
+__all__ = ["EARLY_STEPS", "SAMPLES_PER_SECOND", "SPEEDS", "Session", "Source", "compile_status", "startup_log"]
 
 
 def compile_status(done: int, total: int, label: str, first_start: bool = True) -> str:
@@ -62,8 +57,9 @@ def compile_status(done: int, total: int, label: str, first_start: bool = True) 
     return f"⏳ compiling the solver kernels, {when}{count}" + (f" ({label})" if label else "") + "…"
 
 
-class Session:
-    """The runs of the lab and their pacing (see the module docstring)."""
+class Session(RobotLoads, Stepping):
+    """The runs of the lab and their pacing (see the module docstring; robot loads in
+    ``app.lab.robot_loads``, stepping and pacing in ``app.lab.stepping``)."""
 
     def __init__(self, source: Source, *, clock: Callable[[], float] = time.monotonic,
                  loader: Callable[[str], object] | None = None, offline: bool | None = True,
@@ -213,39 +209,6 @@ class Session:
         self._single += int(n)
 
     # ------------------------------------------------------------ settings
-    def _get_robot(self, cfg: ExperimentConfig):
-        """The config's arm, or None while it loads in the background (RuntimeError if the load failed).
-
-        A shipped arm by name comes from ``self.loader``; an arm of its own (``urdf``, ``ee_frame``,
-        ``arm_joints``, ``locked``) from ``robots.loading.load_arm``.
-        """
-        key = arm_key(cfg)
-        name = cfg.robot if key == (cfg.robot,) else key
-        if name in self._robots:
-            return self._robots[name]
-        if not self.background_load:
-            self._robots[name] = self._load_one(cfg, name)
-            return self._robots[name]
-        if name in self._load_failed:
-            raise RuntimeError(f"could not load robot {name!r}: {self._load_failed.pop(name)}")
-        if name not in self._loading:
-            th = threading.Thread(target=self._load, args=(cfg, name), name=f"lab-load-{key[-1]}", daemon=True)
-            self._loading[name] = th
-            th.start()
-        return None
-
-    def _load_one(self, cfg: ExperimentConfig, name):
-        return self.loader(name) if isinstance(name, str) else load_arm(dataclasses.replace(cfg, offline=self.offline))
-
-    def _load(self, cfg: ExperimentConfig, name) -> None:
-        try:
-            self._robots[name] = self._load_one(cfg, name)
-        except Exception as exc:  # noqa: BLE001 - a background thread's outermost boundary: logged, shown
-            self._load_failed[name] = self.log.error("load", exc)
-        finally:
-            self._loading.pop(name, None)
-            self._dirty_at = -math.inf  # retry the apply at the next frame
-
     def apply_settings(self, force: bool = False) -> bool:
         """(Re)start the runs from ``source()``. A bad setting warns and keeps the previous runs."""
         self._dirty_at = None
@@ -308,115 +271,3 @@ class Session:
         self._last = None
         self.history.clear()
         self._record()
-
-    # ------------------------------------------------------------ stepping
-    @property
-    def sim_time(self) -> float:
-        """Simulated time: the furthest run (all active runs are in lock-step)."""
-        return max((r.exp.t for r in self.runs), default=0.0)
-
-    def _record(self) -> None:
-        """One history row: all runs at the same simulated time (NaN for a run that failed)."""
-        self.version += 1
-        if not self.runs or all(r.exp.k == 0 for r in self.runs):
-            return  # nothing to plot before the first step (ε is first evaluated by a step)
-        live = [r for r in self.runs if r.active]
-        ref = (live[0] if live else self.runs[0]).exp
-        nan3 = np.full(3, np.nan)
-        res, err, qs, ps = [], [], [], []
-        for run in self.runs:
-            e = run.exp
-            ok = not run.error and e.status in ("running", "done", "limit")
-            res.append(float(e.residual) if ok else np.nan)
-            err.append(float(np.linalg.norm(e.tracking_error)) if ok else np.nan)
-            qs.append(e.q)
-            ps.append(e.p if ok else nan3)
-        self.history.append(self.sim_time, ref.w, res, err, qs, ps)
-
-    def _step_all(self, n: int) -> int:
-        """Advance every active run by n steps (lock-step). Returns the most steps any run took."""
-        if self.remote is not None:
-            try:
-                taken, total = self.remote.step_runs(list(self.runs), n, self.log)
-                self.total_steps += total
-                return taken
-            except RuntimeError as exc:  # the child failed: step here from now on
-                self._remote_failed(exc)
-        taken = 0
-        for run in list(self.runs):
-            if not run.active:
-                continue
-            try:
-                k = run.exp.step_many(n)
-            except NUMERICAL_ERRORS as exc:  # this model failed; the others go on
-                run.error = self.log.error("step", exc)
-                k = 0
-            except Exception as exc:  # a bug: stop this run, then let the loop boundary log it
-                run.error = f"{type(exc).__name__}: {exc}"
-                raise
-            finally:
-                if not run.active and run.stopped_at is None:
-                    run.stopped_at = run.exp.t
-            taken = max(taken, int(k))
-            self.total_steps += int(k)
-        return taken
-
-    def _step(self, wall_dt: float) -> None:
-        dt = self.config.dt
-        speed = SPEEDS[self.speed]
-        single = bool(self._single)
-        if single:
-            target, self._single = float(self._single), 0
-        elif math.isinf(speed):
-            target = math.inf
-        else:
-            self._owed = min(self._owed + speed * wall_dt / dt, speed * 0.1 / dt)
-            target = math.floor(self._owed + 1e-9)
-        t0 = self.clock()
-        budget = self.step_budget / self.frame_hz
-        done = 0
-        while done < target and any(r.active for r in self.runs):
-            k = max(r.exp.k for r in self.runs if r.active)
-            n = 1 if k < EARLY_STEPS else self._sample_every - (k % self._sample_every)
-            n = int(min(n, target - done))
-            taken = self._step_all(n)  # the lock is not held here: the runs step while a push reads
-            self._record()  # (the history has a lock of its own)
-            if taken == 0:
-                break
-            done += taken
-            if self.clock() - t0 > budget:
-                break
-        if single:  # steps the frame budget did not cover are taken at the next frame
-            self._single += int(target - done) if any(r.active for r in self.runs) else 0
-        elif not math.isinf(speed):
-            self._owed = max(0.0, self._owed - done)
-
-    def advance(self, now: float | None = None) -> None:
-        """One frame: run the queued commands, apply pending settings, step the runs (paced)."""
-        now = self.clock() if now is None else now
-        self.frames += 1
-        while self._commands:
-            name, args = self._commands.popleft()
-            getattr(self, name)(*args)
-        if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
-            self.apply_settings()
-        # Only this thread changes the runs, so stepping needs no lock; the lock keeps a push from
-        # reading while the runs are swapped or restarted.
-        wall_dt = 0.0 if self._last is None else min(now - self._last, 0.1)
-        self._last = now
-        if not self.runs or not (self.playing or self._single):
-            return
-        sim0, total0 = self.sim_time, self.total_steps
-        self._step(wall_dt if self.playing else 0.0)
-        if self.first_step_at is None and self.total_steps > 0:
-            self.first_step_at = self.clock()
-            startup_log.info("first step: the runs advance, %.1f s after the session started",
-                             self.first_step_at - self.started_at)
-        if wall_dt > 0:
-            a = min(1.0, wall_dt)  # ~1 s exponential smoothing
-            self.steps_rate += a * ((self.total_steps - total0) / wall_dt - self.steps_rate)
-            self.rtf += a * ((self.sim_time - sim0) / wall_dt - self.rtf)
-        if not any(r.active for r in self.runs):  # all stopped: hold, then loop (if enabled)
-            self._stopped_at = now if self._stopped_at is None else self._stopped_at
-            if self.loop and now - self._stopped_at >= self.loop_hold:
-                self.reset()

@@ -1,0 +1,134 @@
+"""The Lab's GUI: the panel's folders and controls, built once, each widget next to its handler.
+
+Callbacks only record what changed (``Lab.mark_dirty`` / ``Session.post``, or a view flag); the
+loop thread applies (``app.lab.view.Lab.update``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import viser
+
+import solvers
+from robots.control import ExperimentConfig
+
+from . import controls as C
+from . import layout as L
+from .plots import JOINT_MODES, WINDOWS
+from .runs import noise_bound
+from .scenario import ScenarioMenu
+from .scene import display_name
+from .session import SPEEDS
+from .stability import StabilityPanel
+
+
+def _zeta_rule(cfg: ExperimentConfig) -> float:
+    return solvers.ModelParams().zeta_factor * noise_bound(cfg)
+
+
+class LabGui:
+    """Mixin of :class:`app.lab.view.Lab`: builds the panel (``_build_gui``) and its handlers."""
+
+    def _build_gui(self, cfg: ExperimentConfig, models: list[str], speed: str, loop: bool, layout: str,
+                   lens: str) -> None:
+        gui = self.server.gui
+        gui.configure_theme(control_width="large", show_share_button=False)
+        gui.add_markdown("**TVQP lab** · RNN kinematic control (paper §5)")
+        self.md_status = gui.add_markdown("starting…")
+        with gui.add_folder("Scoreboard"):
+            self.html_scores = gui.add_html("")  # the runs by ‖p − w‖, in their colours (readouts.scoreboard_html)
+        self.md_warning = gui.add_markdown("")
+        self.md_refused = gui.add_markdown("", visible=False)  # values refused from a browser (reverted)
+        self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": _zeta_rule})
+        with gui.add_folder("Run"):
+            self.btn_play = gui.add_button("Pause")
+            self.btn_reset = gui.add_button("Reset")
+            self.btn_step = gui.add_button("Single step")
+            self.btn_paper = gui.add_button("Paper preset (§5)", hint="every parameter back to its default")
+            self.cb_loop = gui.add_checkbox("Loop", loop)
+            self.dd_speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value=speed)
+            self.scenarios = ScenarioMenu(gui, self._on_scenario, lambda: self.controls.handles["robot"].value,
+                                          self.controls.guard)
+        with gui.add_folder("Experiment"):
+            self.controls.build(C.EXPERIMENT_GROUP)
+            gui.add_markdown("Also run (same robot, path, noise):")
+            self.cb_models = {m: gui.add_checkbox(display_name(m), m in models[1:], hint=solvers.MODELS[m].source)
+                              for m in solvers.MODELS}  # live: plugins loaded before the lab
+        with gui.add_folder("View"):
+            self.dd_layout = gui.add_dropdown("Layout", L.LAYOUTS, initial_value=layout,
+                                              hint="row: each model its own arm; overlay: one base")
+            self.dd_lens = gui.add_dropdown("Error lens k", L.LENS_CHOICES, initial_value=lens,
+                                            hint="draws w + k(p − w) above each arm; auto: the largest "
+                                                 "error as ~20 % of the path's size")
+            self.dd_window = gui.add_dropdown("Plot window", WINDOWS, initial_value=WINDOWS[0])
+            self.dd_joints = gui.add_dropdown("Joint plot", JOINT_MODES, initial_value=JOINT_MODES[0])
+            self.dd_joint_model = gui.add_dropdown("Joints of", tuple(models), initial_value=models[0])
+        for group in C.groups(self.specs):
+            if group != C.EXPERIMENT_GROUP:
+                with gui.add_folder(group):
+                    self.controls.build(group)
+        with gui.add_folder("Readouts"):
+            self.tx_time = gui.add_text("Sim time [s]", "0", disabled=True)
+            self.tx_rate = gui.add_text("Solver steps/s", "0", disabled=True)
+            self.tx_rtf = gui.add_text("Real-time factor", "0", disabled=True)
+            self.md_runs = gui.add_markdown("")
+        self.stability = StabilityPanel(gui)
+        with gui.add_folder("Export", expand_by_default=False):
+            for kind, text in (("csv", "Download data (CSV)"), ("npz", "Download data (NPZ)"),
+                               ("png", "Download figures (PNG)")):
+                gui.add_button(text).on_click(lambda e, kind=kind: self._download(e.client, kind))
+            self.btn_replay = gui.add_button("Record HTML replay (5 s)")
+        with gui.add_folder("Log", expand_by_default=False):
+            self.md_log = gui.add_markdown("no errors")
+        with gui.add_folder("Your arm (ours)", expand_by_default=False):
+            self.tx_ee = gui.add_text("EE frame", "", hint="the uploaded URDF's end-effector frame; empty: the "
+                                                          "last link of its longest chain")
+            self.up_urdf = gui.add_upload_button("Upload URDF (ours)", mime_type=".urdf,.xml",
+                                                 hint="any fixed-base serial arm (robots.arms); a bad file "
+                                                      "keeps the arm you had")
+            self.btn_shipped = gui.add_button("Back to the shipped arm")
+            self.md_arm = gui.add_markdown("")
+            self.up_path = gui.add_upload_button("Upload waypoints CSV (ours)", mime_type=".csv,text/csv",
+                                                 hint="columns x,y,z or t,x,y,z [m, s]: a periodic cubic spline "
+                                                      "(robots.waypoints), relative to the start pose")
+            self.md_path = gui.add_markdown("")
+        for cb in self.cb_models.values():
+            cb.on_update(lambda _e: self.mark_dirty())
+        guard = self.controls.guard  # every dropdown refuses an option it does not offer
+        C.guard_dropdown(self.dd_layout, self._touch_layout, guard)
+        for dd in (self.dd_lens, self.dd_window, self.dd_joints, self.dd_joint_model):
+            C.guard_dropdown(dd, self._touch_view, guard)
+        self.btn_play.on_click(lambda _e: self.session.post("toggle_play"))
+        self.btn_reset.on_click(lambda _e: self.session.post("reset"))
+        self.btn_step.on_click(lambda _e: self.session.post("single_step"))
+        self.btn_paper.on_click(lambda _e: self.controls.set_values(C.paper_preset(self.specs)))
+        self.cb_loop.on_update(lambda _e: self.session.post("set_loop", bool(self.cb_loop.value)))
+        C.guard_dropdown(self.dd_speed, lambda: self.session.post("set_speed", self.dd_speed.value), guard)
+        self.btn_replay.on_click(lambda e: self.start_replay(e.client))
+        self.up_urdf.on_upload(lambda e: self.upload_urdf(e.target.value.name, e.target.value.content,
+                                                          self.tx_ee.value))
+        self.btn_shipped.on_click(lambda _e: self.use_shipped_arm())
+        self.up_path.on_upload(lambda e: self.upload_waypoints(e.target.value.name, e.target.value.content))
+        self._layout_dirty = True
+
+    def _touch_view(self) -> None:
+        self._view_dirty = True
+
+    def _touch_layout(self) -> None:
+        self._view_dirty = self._layout_dirty = True
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        self.clients_seen += 1
+
+    def _on_scenario(self, values: dict | None) -> None:
+        """A scenario picked (values of ExperimentConfig fields), or "none" (None): back to the CLI's."""
+        base = self.cli_config if values is None else dataclasses.replace(self.cli_config, **values)
+        self.base_config = base
+        self.controls.set_values({s.name: getattr(base, s.name) for s in self.specs})
+
+    def mark_dirty(self) -> None:
+        session = getattr(self, "session", None)  # None while the GUI is being built
+        if session is not None:
+            session.mark_dirty()
+
