@@ -15,6 +15,7 @@ from robots.control import ExperimentConfig
 
 from . import controls as C
 from . import layout as L
+from .netparams import NetParams, shared_names
 from .plots import JOINT_MODES, WINDOWS
 from .runs import noise_bound
 from .scenario import ScenarioMenu
@@ -55,6 +56,9 @@ class LabGui:
             gui.add_markdown("Also run (same robot, path, noise):")
             self.cb_models = {m: gui.add_checkbox(display_name(m), m in models[1:], hint=solvers.MODELS[m].source)
                               for m in solvers.MODELS}  # live: plugins loaded before the lab
+        self.netparams = NetParams(gui, self.controls.guard, shared_names(s.name for s in self.specs),
+                                   self._on_net_param,
+                                   {cfg.model: dict(cfg.model_args)} if cfg.model_args else None)
         with gui.add_folder("View"):
             self.dd_layout = gui.add_dropdown("Layout", L.LAYOUTS, initial_value=layout,
                                               hint="row: each model its own arm; overlay: one base")
@@ -111,6 +115,16 @@ class LabGui:
         self.btn_shipped.on_click(lambda _e: self.use_shipped_arm())
         self.up_path.on_upload(lambda e: self.upload_waypoints(e.target.value.name, e.target.value.content))
         self._layout_dirty = True
+
+    def _on_net_param(self, model: str) -> None:
+        """A network's own parameter changed (app.lab.netparams): live into its runs, or a new run."""
+        session = getattr(self, "session", None)
+        if session is None:
+            return
+        if self.netparams.live and model in session.models:
+            session.post("set_model_args", model, self.netparams.all_args().get(model, ()))
+        else:
+            session.mark_dirty()
 
     def _touch_view(self) -> None:
         self._view_dirty = True

@@ -13,6 +13,7 @@ from robots.pose import joint_limits, start_pose
 from . import controls as C
 from . import layout as L
 from . import readouts
+from .netparams import header_lines
 from .plots import PLOT_POINTS, WINDOWS
 from .scene import TRAIL_SEGMENTS, display_name, model_color
 
@@ -29,6 +30,7 @@ class LabPush:
         if tuple(self.dd_joint_model.options) != tuple(s.models):
             self.dd_joint_model.options = tuple(s.models)
         self.controls.show_auto(s.config)
+        self.netparams.show(s.runs)
         self.stability.update(s.config, s.models[0])
         key = (s.robot.key or s.robot.name, tuple(s.models))
         if key != self._scene_key:  # a new set of arms: place them and frame the camera
@@ -146,6 +148,9 @@ class LabPush:
         c = s.config
         status = (f"**Run #{s.run_id}** · {s.robot.name} ({s.robot.source}) · {c.path} · "
                   f"models: {', '.join(s.models)}  \n" + C.status_line(c, self.specs))
+        nets = header_lines(s.runs, self.netparams.shared, s.live_changes)
+        if nets:
+            status += "  \n" + "  \n".join(nets)
         if status != self.md_status.content:
             self.md_status.content = status
         warning = "  \n".join(w for w in (s.compiling, s.warning) if w)

@@ -184,6 +184,10 @@ class RemoteStepper:
             taken, total = max(taken, k), total + k
         return taken, total
 
+    def set_params(self, i: int, prm: np.ndarray, config: ExperimentConfig) -> None:
+        """Run i's network parameter vector (and config) changed live (Session.set_model_args)."""
+        self._call(("params", int(i), np.asarray(prm, dtype=np.float64).copy(), config))
+
     def reset(self, exps: list[Experiment], which: list[int]) -> None:
         self._sync(exps, self._call(("reset", which)))
 
@@ -354,6 +358,12 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
                     except NUMERICAL as exc:  # this run stops (the parent logs it); the others go on
                         error = f"{type(exc).__name__}: {exc}"
                     reply.append(write(i, error))
+            elif op == "params":  # a live change of a network's own parameters (its kernel reads prm)
+                _, i, prm, config = msg
+                exps[i].stepper.prm[:] = prm
+                exps[i].stepper.params = config.model_params()
+                exps[i].config = config
+                reply = None
             elif op == "reset":
                 for i in msg[1]:
                     exps[i].reset()

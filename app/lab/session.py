@@ -57,6 +57,13 @@ def compile_status(done: int, total: int, label: str, first_start: bool = True) 
     return f"⏳ compiling the solver kernels, {when}{count}" + (f" ({label})" if label else "") + "…"
 
 
+def model_config(cfg: ExperimentConfig, model: str, args: dict[str, tuple]) -> ExperimentConfig:
+    """The config of ``model``'s run: ``cfg.for_model(model)`` with the model's own parameters from
+    the lab (``args``, app.lab.netparams) when it has any."""
+    c = cfg.for_model(model)
+    return dataclasses.replace(c, model_args=args[model]) if model in args and model != cfg.model else c
+
+
 class Session(RobotLoads, Stepping):
     """The runs of the lab and their pacing (see the module docstring; robot loads in
     ``app.lab.robot_loads``, stepping and pacing in ``app.lab.stepping``)."""
@@ -105,6 +112,11 @@ class Session(RobotLoads, Stepping):
         self._robots: dict[str | tuple, object] = {}
         self._loading: dict[str | tuple, threading.Thread] = {}
         self._load_failed: dict[str | tuple, str] = {}
+        # the networks' own parameters set in the lab ({model: model_args}; app.lab.netparams): a
+        # callable the lab sets (None: only config.model_args, for the first model, as before)
+        self.args_source: Callable[[], dict[str, tuple]] | None = None
+        self._args: dict[str, tuple] = {}  # the args the runs were built with (or set live since)
+        self.live_changes: dict[str, str] = {}  # model → "beta=2 set live at t = 3.200 s" (the header)
         self.worker = None  # app.lab.worker.Worker while the stepping thread runs
         self.remote = None  # app.lab.remote.RemoteStepper while the runs step in a child process
 
@@ -115,7 +127,8 @@ class Session(RobotLoads, Stepping):
 
     def post(self, command: str, *args) -> None:
         """Queue a command (toggle_play, play, pause, reset, single_step, set_speed, set_loop)."""
-        if command not in ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop"):
+        if command not in ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop",
+                           "set_model_args"):
             raise ValueError(f"unknown lab command {command!r}")
         self._commands.append((command, args))
 
@@ -214,11 +227,15 @@ class Session(RobotLoads, Stepping):
         self._dirty_at = None
         try:
             cfg, models = self.source()
-            cfg = cfg.validate()
             models = list(dict.fromkeys(models))
+            args = self.args_source() if self.args_source is not None else {}
+            if cfg.model in args:
+                cfg = dataclasses.replace(cfg, model_args=args[cfg.model])
+            cfg = cfg.validate()
             if not models:
                 raise ValueError("select at least one model")
-            if (self.runs and not force and cfg == self.config and models == self.models):
+            if (self.runs and not force and cfg == self.config and models == self.models
+                    and args == self._args):
                 return True  # an echo of a programmatic control update: nothing changed
             robot = self._get_robot(cfg)
             if robot is None:
@@ -230,7 +247,7 @@ class Session(RobotLoads, Stepping):
                     self.remote.warm(cfg, models)
                 except RuntimeError as exc:  # (RemoteError) the child failed: step here from now on
                     self._remote_failed(exc)
-            exps = [Experiment(cfg.for_model(m), robot=robot) for m in models]
+            exps = [Experiment(model_config(cfg, m, args), robot=robot) for m in models]
         except (ValueError, RuntimeError) as exc:  # a bad setting, or a robot that cannot be loaded
             self.warning = (f"⚠️ **Not applied** — {exc}. "
                             + ("Keeping the previous run." if self.runs else "Paused."))
@@ -247,6 +264,7 @@ class Session(RobotLoads, Stepping):
             self.warning = "  \n".join([f"⚠️ {n}" for n in consistency_warnings(cfg)]
                                         + stability_notes(cfg, models))
             self.runs = [Run(e) for e in exps]
+            self._args, self.live_changes = dict(args), {}
             self.robot, self.config = robot, cfg
             if self.remote is not None:
                 try:
@@ -258,6 +276,48 @@ class Session(RobotLoads, Stepping):
             self.settings_id += 1
             self._restarted()
         return True
+
+    def set_model_args(self, model: str, args: tuple) -> None:
+        """A network's own parameters changed live (app.lab.netparams): written into the parameter
+        vector ``prm`` of its runs, here and in the stepping process; the runs go on (no recompile).
+        A value the network refuses warns and changes nothing; a vector of another size starts a new run."""
+        from solvers.models import resolve
+
+        args = tuple(sorted(args))
+        with self.lock:
+            todo = []
+            for i, run in enumerate(self.runs):
+                if run.model != model:
+                    continue
+                c = dataclasses.replace(run.exp.config, model_args=args)
+                st = run.exp.stepper
+                try:
+                    vec = resolve(st.spec, c.model_params(), st.noise.bound, st.dt)
+                except ValueError as exc:
+                    self.warning = f"⚠️ **Not applied** — {exc}. Keeping the previous values."
+                    self.version += 1
+                    return
+                if vec.size != st.prm.size:
+                    self.mark_dirty()
+                    return
+                todo.append((i, run, c, vec))
+            if not todo:
+                return
+            for i, run, c, vec in todo:
+                run.exp.stepper.prm[:] = vec
+                run.exp.stepper.params = c.model_params()
+                run.exp.config = c
+                if self.remote is not None:
+                    try:
+                        self.remote.set_params(i, vec, c)
+                    except RuntimeError as exc:
+                        self._remote_failed(exc)
+            if self.config is not None and self.config.model == model:
+                self.config = dataclasses.replace(self.config, model_args=args)
+            self._args[model] = args
+            self.live_changes[model] = (", ".join(f"{k}={v:.6g}" for k, v in args)
+                                        + f" set live at t = {self.sim_time:.3f} s")
+            self.version += 1
 
     @property
     def models(self) -> list[str]:

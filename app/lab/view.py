@@ -80,6 +80,7 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
                                playing=playing, debounce=debounce, frame_hz=push_hz, step_budget=step_budget,
                                history_capacity=history_capacity, background_load=background_load,
                                log=self.log, loader=loader)
+        self.session.args_source = self.netparams.all_args  # the networks' own parameters (netparams)
         self.session.background_load = False  # the first robot: nothing to keep going meanwhile
         self._preview: tuple | None = None
         if defer_runs:  # building an Experiment may compile kernels: the page comes first
