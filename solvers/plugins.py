@@ -88,6 +88,23 @@ def load_file(path: str | Path, *, check: bool = True, compile_kernel: bool = Fa
     file's stem (for the module name, when ``path`` is the worker's copy).
     Loading the same text again returns the networks already registered.
     """
+    nets, where, text, name = _read(path, text, stem)
+    _register_all(nets, where, check, compile_kernel)
+    LOADED[name] = (where, text)
+    return nets
+
+
+def check_file(path: str | Path, *, text: str | None = None) -> list[Network]:
+    """The load checks of :func:`load_file` (execute, find NETWORK(S), :func:`quick_check`) without
+    registering anything (the lab checks an uploaded file before it joins the registry)."""
+    nets, where, _, _ = _read(path, text, None)
+    for n in nets:
+        quick_check(n, where)
+    return nets
+
+
+def _read(path: str | Path, text: str | None, stem: str | None) -> tuple[list[Network], str, str, str]:
+    """(networks, where, text, module name) of the plugin file: its module executed once per text."""
     p = Path(path)
     where = str(p)
     if text is None:
@@ -115,10 +132,7 @@ def load_file(path: str | Path, *, check: bool = True, compile_kernel: bool = Fa
         except Exception as exc:  # noqa: BLE001 - any failure of the plugin's own code names the file
             del sys.modules[name]
             raise _exec_error(where, exc) from None
-    nets = [replace(n, file=where) for n in _networks_of(mod, where)]
-    _register_all(nets, where, check, compile_kernel)
-    LOADED[name] = (where, text)
-    return nets
+    return [replace(n, file=where) for n in _networks_of(mod, where)], where, text, name
 
 
 def load_module(modname: str, *, check: bool = True, compile_kernel: bool = False) -> list[Network]:
@@ -207,6 +221,12 @@ def _fn_name(fn) -> str:
     return getattr(fn, "__name__", repr(fn))
 
 
+def _line(exc: BaseException, where: str) -> str:
+    """" (line N)": the plugin file's last line in the exception's traceback ('' if none)."""
+    tb = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename == where]
+    return f" (line {tb[-1].lineno})" if tb else ""
+
+
 def quick_check(net: Network, where: str = "", size: int = 5) -> None:
     """Run the declaration's functions as plain Python on random inputs (t before, at and after t = 1):
     refuse an exception, a write outside the output, an entry left unwritten, a NaN, or a return value."""
@@ -239,7 +259,8 @@ def quick_check(net: Network, where: str = "", size: int = 5) -> None:
                 try:
                     v = py(t, 1e-3, prm)
                 except Exception as exc:  # noqa: BLE001
-                    raise PluginError(f"{where}: {name} raised {type(exc).__name__}: {exc} at t = {t}") from None
+                    raise PluginError(f"{where}: {name} raised {type(exc).__name__}: {exc} at t = {t}"
+                                      f"{_line(exc, where)}") from None
                 if not isinstance(v, (int, float, np.floating)) or not math.isfinite(float(v)):
                     raise PluginError(f"{where}: {name} must return a finite float γ(t); got {v!r} at t = {t}")
                 continue
@@ -248,9 +269,10 @@ def quick_check(net: Network, where: str = "", size: int = 5) -> None:
                 ret = call(py, out)
             except IndexError as exc:
                 raise PluginError(f"{where}: {name} writes outside its output of shape ({size},) ({exc}) "
-                                  f"at t = {t}") from None
+                                  f"at t = {t}{_line(exc, where)}") from None
             except Exception as exc:  # noqa: BLE001
-                raise PluginError(f"{where}: {name} raised {type(exc).__name__}: {exc} at t = {t}") from None
+                raise PluginError(f"{where}: {name} raised {type(exc).__name__}: {exc} at t = {t}"
+                                  f"{_line(exc, where)}") from None
             if ret is not None:
                 raise PluginError(f"{where}: {name} returns a value ({type(ret).__name__}); it must write its "
                                   f"result into its last argument (shape ({size},)) and return nothing")

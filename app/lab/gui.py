@@ -12,6 +12,7 @@ import viser
 
 import solvers
 from robots.control import ExperimentConfig
+from robots.loading import arm_key
 
 from . import controls as C
 from . import layout as L
@@ -22,6 +23,8 @@ from .scenario import ScenarioMenu
 from .scene import display_name
 from .session import SPEEDS
 from .stability import StabilityPanel
+from .startpose import StartPose
+from .uploads import UPLOAD_OFF
 
 
 def _zeta_rule(cfg: ExperimentConfig) -> float:
@@ -51,7 +54,7 @@ class LabGui:
             self.dd_speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value=speed)
             self.scenarios = ScenarioMenu(gui, self._on_scenario, lambda: self.controls.handles["robot"].value,
                                           self.controls.guard)
-        with gui.add_folder("Experiment"):
+        with gui.add_folder("Experiment") as self.fd_experiment:
             self.controls.build(C.EXPERIMENT_GROUP)
             gui.add_markdown("Also run (same robot, path, noise):")
             self.cb_models = {m: gui.add_checkbox(display_name(m), m in models[1:], hint=solvers.MODELS[m].source)
@@ -59,6 +62,8 @@ class LabGui:
         self.netparams = NetParams(gui, self.controls.guard, shared_names(s.name for s in self.specs),
                                    self._on_net_param,
                                    {cfg.model: dict(cfg.model_args)} if cfg.model_args else None)
+        self.startpose = StartPose(gui, self.controls.guard, self._on_start_pose)
+        self._q0_arm = arm_key(cfg) if cfg.q0 is not None else None  # the arm a q0 was set for
         with gui.add_folder("View"):
             self.dd_layout = gui.add_dropdown("Layout", L.LAYOUTS, initial_value=layout,
                                               hint="row: each model its own arm; overlay: one base")
@@ -93,10 +98,25 @@ class LabGui:
                                                       "keeps the arm you had")
             self.btn_shipped = gui.add_button("Back to the shipped arm")
             self.md_arm = gui.add_markdown("")
+            self.tx_arm_joints = gui.add_text("Arm joints", "", disabled=True,
+                                              hint="the uploaded URDF's arm joints a,b,c, root to tip "
+                                                   "(ExperimentConfig.arm_joints); empty: every non-fixed joint "
+                                                   "root → EE frame")
+            self.tx_locked = gui.add_text("Locked joints", "", disabled=True,
+                                          hint="values of the joints that are not arm joints, name=value,… [rad or m] "
+                                               "(ExperimentConfig.locked); empty: 0")
             self.up_path = gui.add_upload_button("Upload waypoints CSV (ours)", mime_type=".csv,text/csv",
                                                  hint="columns x,y,z or t,x,y,z [m, s]: a periodic cubic spline "
                                                       "(robots.waypoints), relative to the start pose")
             self.md_path = gui.add_markdown("")
+        with gui.add_folder("Your network (ours)", expand_by_default=self.allow_upload_code):
+            if self.allow_upload_code:
+                self.up_net = gui.add_upload_button("Upload network (.py)", mime_type=".py,text/x-python",
+                                                    hint="a network file as for --plugin (docs/MODELS.md): load "
+                                                         "checks, then compiled and ẏ checked against numpy in "
+                                                         "the stepping process; the same file again replaces it")
+                self.up_net.on_upload(lambda e: self.upload_network(e.target.value.name, e.target.value.content))
+            self.md_net = gui.add_markdown("" if self.allow_upload_code else UPLOAD_OFF)
         for cb in self.cb_models.values():
             cb.on_update(lambda _e: self.mark_dirty())
         guard = self.controls.guard  # every dropdown refuses an option it does not offer
@@ -113,6 +133,8 @@ class LabGui:
         self.up_urdf.on_upload(lambda e: self.upload_urdf(e.target.value.name, e.target.value.content,
                                                           self.tx_ee.value))
         self.btn_shipped.on_click(lambda _e: self.use_shipped_arm())
+        self.tx_arm_joints.on_update(lambda _e: self._on_arm_text())
+        self.tx_locked.on_update(lambda _e: self._on_arm_text())
         self.up_path.on_upload(lambda e: self.upload_waypoints(e.target.value.name, e.target.value.content))
         self._layout_dirty = True
 
@@ -125,6 +147,21 @@ class LabGui:
             session.post("set_model_args", model, self.netparams.all_args().get(model, ()))
         else:
             session.mark_dirty()
+
+    def _on_start_pose(self, q0: str | None) -> None:
+        """The start-pose sliders (app.lab.startpose) moved, or "Home pose" (None): a new run from there."""
+        self.base_config = dataclasses.replace(self.base_config, q0=q0)
+        self._q0_arm = self.startpose.arm if q0 is not None else None
+        self.mark_dirty()
+
+    def _on_arm_text(self) -> None:
+        """An uploaded URDF's arm joints or locked joints typed: a new run with that arm (its home pose)."""
+        if getattr(self, "_arm_text_echo", False) or self.base_config.urdf is None:
+            return
+        joints, locked = self.tx_arm_joints.value.strip(), self.tx_locked.value.strip()
+        self.base_config = dataclasses.replace(self.base_config, arm_joints=joints or None, locked=locked or None,
+                                               q0=None)
+        self.mark_dirty()
 
     def _touch_view(self) -> None:
         self._view_dirty = True

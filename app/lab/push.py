@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from robots.loading import arm_key
 from robots.pose import joint_limits, start_pose
 
 from . import controls as C
@@ -31,6 +32,7 @@ class LabPush:
             self.dd_joint_model.options = tuple(s.models)
         self.controls.show_auto(s.config)
         self.netparams.show(s.runs)
+        self.startpose.show(arm_key(s.config), exp0)
         self.stability.update(s.config, s.models[0])
         key = (s.robot.key or s.robot.name, tuple(s.models))
         if key != self._scene_key:  # a new set of arms: place them and frame the camera

@@ -188,6 +188,14 @@ class RemoteStepper:
         """Run i's network parameter vector (and config) changed live (Session.set_model_args)."""
         self._call(("params", int(i), np.asarray(prm, dtype=np.float64).copy(), config))
 
+    def upload(self, where: str, text: str) -> None:
+        """Start the check of an uploaded network file in the child (app.lab.netupload; a thread there)."""
+        self._call(("upload", where, text))
+
+    def upload_status(self):
+        """The upload check's result (passed, message, names) once it is done; None meanwhile."""
+        return self._call(("upload_status",))
+
     def reset(self, exps: list[Experiment], which: list[int]) -> None:
         self._sync(exps, self._call(("reset", which)))
 
@@ -306,9 +314,12 @@ def serve(conn, prewarm: tuple | None = None) -> None:
 
 
 def _serve(conn, ch: _Channel, robots: dict) -> None:
+    from .netupload import Checks
+
     exps: list[Experiment] = []
     views: list[tuple[np.ndarray, ...]] = []
     shm = None
+    checks = Checks()  # an uploaded network's compile and ẏ check, beside the stepping
 
     def write(i: int, error: str = ""):
         for mine, theirs in zip(_state_vectors(exps[i]), views[i], strict=True):
@@ -364,6 +375,11 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
                 exps[i].stepper.params = config.model_params()
                 exps[i].config = config
                 reply = None
+            elif op == "upload":
+                checks.start(msg[1], msg[2])
+                reply = None
+            elif op == "upload_status":
+                reply = checks.poll()
             elif op == "reset":
                 for i in msg[1]:
                     exps[i].reset()

@@ -95,7 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
     """Server flags plus one flag per ExperimentConfig field (generated from the dataclass)."""
     ap = argparse.ArgumentParser(prog=prog_name("python -m app"), description="The TVQP browser lab (viser).",
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--host", default="127.0.0.1")
+    ap.add_argument("--host", default="127.0.0.1",
+                    help="the address the lab listens on; 0.0.0.0 makes it reachable from other machines")
+    ap.add_argument("--allow-upload-code", action="store_true",
+                    help="show the 'Upload network (.py)' button: an uploaded file is Python code that runs "
+                         "in this lab's processes (docs/WORKBENCH.md); off by default")
     ap.add_argument("--port", type=int, default=8080)
     ap.add_argument("--also", default=LAB_DEFAULT_ALSO,
                     help="comma-separated models to run side by side ('' for none)")
@@ -142,7 +146,7 @@ def make_lab(server: viser.ViserServer, args: argparse.Namespace, config: Experi
     speed = "1×" if args.speed == "1x" else args.speed
     return Lab(server, config, lab_models(args, config), speed=speed, loop=not args.no_loop,
                playing=not args.paused, offline=lab_offline(args), layout=args.layout, lens=args.lens,
-               defer_runs=True)
+               defer_runs=True, allow_upload_code=args.allow_upload_code)
 
 
 def start_stepping(args: argparse.Namespace, config: ExperimentConfig):
@@ -171,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if args.allow_upload_code and args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"warning: --allow-upload-code with --host {args.host}: anyone who reaches this port can run "
+              "Python code on this machine", file=sys.stderr)
     remote = start_stepping(args, config)
     server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
     try:

@@ -42,6 +42,7 @@ from robots.loading import load_robot
 
 from .errors import ErrorLog
 from .history import History
+from .netupload import SessionUploads
 from .robot_loads import RobotLoads
 from .runs import Run, consistency_warnings, stability_notes
 from .stepping import EARLY_STEPS, SAMPLES_PER_SECOND, SPEEDS, Stepping, startup_log
@@ -64,7 +65,7 @@ def model_config(cfg: ExperimentConfig, model: str, args: dict[str, tuple]) -> E
     return dataclasses.replace(c, model_args=args[model]) if model in args and model != cfg.model else c
 
 
-class Session(RobotLoads, Stepping):
+class Session(RobotLoads, Stepping, SessionUploads):
     """The runs of the lab and their pacing (see the module docstring; robot loads in
     ``app.lab.robot_loads``, stepping and pacing in ``app.lab.stepping``)."""
 
@@ -117,6 +118,7 @@ class Session(RobotLoads, Stepping):
         self.args_source: Callable[[], dict[str, tuple]] | None = None
         self._args: dict[str, tuple] = {}  # the args the runs were built with (or set live since)
         self.live_changes: dict[str, str] = {}  # model → "beta=2 set live at t = 3.200 s" (the header)
+        self._init_uploads()
         self.worker = None  # app.lab.worker.Worker while the stepping thread runs
         self.remote = None  # app.lab.remote.RemoteStepper while the runs step in a child process
 
@@ -225,6 +227,7 @@ class Session(RobotLoads, Stepping):
     def apply_settings(self, force: bool = False) -> bool:
         """(Re)start the runs from ``source()``. A bad setting warns and keeps the previous runs."""
         self._dirty_at = None
+        force, self._force_next = force or self._force_next, False
         try:
             cfg, models = self.source()
             models = list(dict.fromkeys(models))

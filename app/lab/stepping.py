@@ -111,6 +111,7 @@ class Stepping:
         while self._commands:
             name, args = self._commands.popleft()
             getattr(self, name)(*args)
+        self._poll_upload(now)
         if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
             self.apply_settings()
         # Only this thread changes the runs, so stepping needs no lock; the lock keeps a push from

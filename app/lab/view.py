@@ -9,6 +9,7 @@ at every frame).
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from pathlib import Path
@@ -18,6 +19,7 @@ import viser
 
 import solvers
 from robots.control import ExperimentConfig
+from robots.loading import arm_key
 
 from . import controls as C
 from . import memory, readouts, replay
@@ -47,10 +49,14 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
                  push_hz: float = 30.0, plot_hz: float = 10.0, label_hz: float = 5.0, step_budget: float = 0.7,
                  debounce: float = 0.25, history_capacity: int = 20000, offline: bool | None = True,
                  layout: str | None = None, lens: str = "auto", clock=time.monotonic,
-                 background_load: bool = True, loader=None, defer_runs: bool = False):
+                 background_load: bool = True, loader=None, defer_runs: bool = False,
+                 allow_upload_code: bool = False):
         """``defer_runs``: build the runs at the session's first frame instead of here (``python -m
         app``: the stepping child compiles their kernels first, while the page shows the arms at
-        their start pose and the compile progress; see :meth:`_push_preview`)."""
+        their start pose and the compile progress; see :meth:`_push_preview`). ``allow_upload_code``:
+        the "Upload network" button (code that runs on this server; ``--allow-upload-code``)."""
+        self.allow_upload_code = bool(allow_upload_code)
+        self._upload_seen = 0
         self.server = server
         self.base_config = self.cli_config = config or ExperimentConfig()
         models = list(models or [self.base_config.model])
@@ -97,6 +103,8 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
     def _settings(self) -> tuple[ExperimentConfig, list[str]]:
         """What the controls describe (called by the session when it applies)."""
         cfg = self.controls.config(self.base_config)
+        if cfg.q0 is not None and self._q0_arm is not None and arm_key(cfg) != self._q0_arm:
+            cfg = dataclasses.replace(cfg, q0=None)  # a pose is kept for its own arm only (app.lab.startpose)
         first = cfg.model
         return cfg, [first] + [m for m, cb in self.cb_models.items() if cb.value and m != first]
 
@@ -136,6 +144,8 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
             self.session.advance(now)
         if self._replay is not None:
             self._replay.advance()  # the replay time up to this frame, before its messages
+        if self.session.upload_id != self._upload_seen:
+            self._finish_upload()
         self.push(now=now)
         if self._replay_request and self._replay is None:
             self._replay = replay.Replay(self.server, int(5 * self.push_hz), self._replay_request.pop(0),
