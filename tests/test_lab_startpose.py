@@ -43,7 +43,7 @@ def test_a_slider_per_arm_joint_moves_the_start_and_the_path(lab):
     _apply(lab)
     sp, exp = lab.startpose, lab.runs[0].exp
     assert len(sp.sliders) == exp.n == 7
-    assert [(lo, hi) for lo, hi in sp.bounds] == [(float(a), float(b)) for a, b in zip(exp.q_lower, exp.q_upper)]
+    assert sp.bounds == [(float(a), float(b)) for a, b in zip(exp.q_lower, exp.q_upper, strict=True)]
     assert np.allclose([h.value for h in sp.sliders], exp.q0)
     p0, w0 = exp.p0.copy(), exp.path.at(0.0)[0].copy()
     run_id = lab.run_id

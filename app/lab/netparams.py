@@ -6,7 +6,7 @@ text, its range and its network. The widget comes from the declaration (:func:`c
 
 * lo and hi both finite: a slider; a *log slider* (over log₁₀ of the value, labelled
   "name (log₁₀)") where lo > 0 and hi/lo ≥ 100 (the range spans two decades or more);
-* an open-ended range: a number field (its finite end as min / max).
+* an open-ended range: a number field (its finite end as min / max; its step: :func:`number_step`).
 
 Choices where the issue is silent (the one place they are written down):
 
@@ -63,6 +63,13 @@ def network_of(model: str) -> Network | None:
     if not isinstance(spec, Network) or not spec.params or spec.prepare is not None:
         return None
     return spec
+
+
+def number_step(p: Param) -> float:
+    """A number field's step (the page rounds typed values to its decimals): 1/1000 of the default's
+    decade (default 1 → 0.001, 0.1 → 0.0001), at least 1e-7 (viser shows 7 decimals); 0.001 for 0."""
+    d = abs(p.default)
+    return max(10.0 ** (math.floor(math.log10(d)) - 3), 1e-7) if d > 0 and math.isfinite(d) else 1e-3
 
 
 def refusal(p: Param, kind: str, value) -> str | None:
@@ -178,7 +185,7 @@ class NetParams:
             h = gui.add_slider(p.name, p.lo, p.hi, step, float(value), hint=hint)
         else:
             h = gui.add_number(p.name, float(value), min=p.lo if math.isfinite(p.lo) else None,
-                               max=p.hi if math.isfinite(p.hi) else None, step=None, hint=hint)
+                               max=p.hi if math.isfinite(p.hi) else None, step=number_step(p), hint=hint)
         self.handles[(model, p.name)] = (h, p, kind)
         self.guard.watch(h, lambda v, p=p, kind=kind: refusal(p, kind, v),
                          lambda model=model, p=p, h=h, kind=kind: self._changed(model, p, kind, h.value),

@@ -44,7 +44,8 @@ def read_upload(name: str, content: bytes) -> tuple[Path, str]:
         raise ValueError(f"{name}: not UTF-8 text ({exc})") from None
     UPLOAD_DIR.mkdir(parents=True, exist_ok=True)
     path = UPLOAD_DIR / stem
-    path.write_text(text)
+    if not (path.is_file() and path.read_text() == text):  # the same text: numba's cache stays valid (mtime)
+        path.write_text(text)
     return path, text
 
 
