@@ -7,9 +7,13 @@ through them: valid and invalid values (NaN, ±inf, ±1e30, out of range, unknow
 control, model checkboxes, layout/lens/plot dropdowns, Play/Reset/Single step, the CSV/NPZ/PNG
 downloads and the HTML replay. Every 5 s it samples the resident size of the lab's process tree (the
 server and its stepping process); it prints the samples, the growth over the last two thirds of the
-run (the goal is ≤ 60 MB), whether a client lost its connection, and how many values the lab refused.
+run (the goal is ≤ 30 MB, issue 22), whether a client lost its connection, and how many values the
+lab refused. ``--workbench`` puts the workbench's features in use (docs/WORKBENCH.md): a plugin
+network and a composed one in the run (their parameter controls join the abused inputs, as do the
+start-pose sliders), and every ``--upload-every`` s a network file uploaded (two versions of one
+file in turn, and a broken file), as with ``--allow-upload-code``.
 
-    python -m benchmarks.bench_lab_abuse [--seconds 120] [--threads 5] [--models sptc-an-foznn,qp]
+    python -m benchmarks.bench_lab_abuse [--seconds 120] [--threads 5] [--models sptc-an-foznn,qp] [--workbench]
 """
 
 from __future__ import annotations
@@ -100,6 +104,10 @@ def main(argv: list[str] | None = None) -> int:
                     "comma-separated words (e.g. 'Download,replay')")
     ap.add_argument("--arenas", type=int, default=None,
                     help="glibc malloc arenas (default: the lab's, app.lab.memory.MALLOC_ARENAS; 0: glibc's default)")
+    ap.add_argument("--workbench", action="store_true",
+                    help="the workbench's features in use: my-znn (examples/my_znn.py) and znn/sign-bi-power in "
+                         "the run, network uploads every --upload-every s")
+    ap.add_argument("--upload-every", type=float, default=10.0, help="[s] between two network uploads (--workbench)")
     ap.add_argument("--trace", action="store_true",
                     help="print tracemalloc's largest Python allocation growth over the last two thirds")
     args = ap.parse_args(argv)
@@ -119,9 +127,22 @@ def main(argv: list[str] | None = None) -> int:
 
     view_module.REPLAY_DIR = Path(tempfile.mkdtemp(prefix="lab-abuse-replays-"))
     models = [m.strip() for m in args.models.split(",") if m.strip()]
+    uploads: list[tuple[str, bytes]] = []
+    if args.workbench:
+        import solvers
+        from solvers.plugins import load_file
+
+        root = Path(__file__).resolve().parents[1]
+        load_file(root / "examples" / "my_znn.py")
+        solvers.get_spec("znn/sign-bi-power")  # registered on first use
+        models += [m for m in ("my-znn", "znn/sign-bi-power") if m not in models]
+        text = (root / "examples" / "my_znn.py").read_text().replace('name="my-znn"', 'name="bench-upload"')
+        uploads = [("bench_upload.py", text.encode()),
+                   ("bench_upload.py", text.replace('Param("beta", 1.0', 'Param("beta", 2.0').encode()),
+                   ("bench_broken.py", b"import math\n\nNETWORK = math.nope\n")]
     port = free_port()
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-    lab = Lab(server, ExperimentConfig(model=models[0]), models)
+    lab = Lab(server, ExperimentConfig(model=models[0]), models, allow_upload_code=args.workbench)
     loop = LabLoop(lab)
     loop.start()
     url = f"http://127.0.0.1:{port}"
@@ -146,7 +167,22 @@ def main(argv: list[str] | None = None) -> int:
                     return
             stop.wait(rng.expovariate(args.rate))
 
+    upload_results: list[str] = []
+
+    def upload() -> None:  # as the upload button's callback does (viser's thread)
+        k = 0
+        while not stop.wait(args.upload_every):
+            name, content = uploads[k % len(uploads)]
+            k += 1
+            try:
+                lab.upload_network(name, content)
+            except Exception as exc:  # noqa: BLE001 - reported
+                errors.append(f"upload {type(exc).__name__}: {exc}")
+            upload_results.append(lab.md_net.content[:2])
+
     threads = [threading.Thread(target=abuse, args=(i,), daemon=True) for i in range(args.threads)]
+    if uploads:
+        threads.append(threading.Thread(target=upload, daemon=True))
     t0 = time.monotonic()
     samples: list[tuple[float, int]] = [(0.0, tree_rss())]
     for th in threads:
@@ -181,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     growth = samples[-1][1] - third
     closed = [c.closed for c in clients if c.closed]
     summary = {"seconds": args.seconds, "threads": args.threads, "models": models, "arenas": arenas or "glibc",
+               "workbench": args.workbench, "uploads": len(upload_results), "upload_id": lab.session.upload_id,
                "inputs": sum(sent),
                "refused": lab.controls.guard.count, "rss_start_mb": round(samples[0][1] / 1e6, 1),
                "rss_at_one_third_mb": round(third / 1e6, 1), "rss_end_mb": round(samples[-1][1] / 1e6, 1),
@@ -188,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                "send_errors": len(errors), "send_error_examples": sorted(set(errors))[:3], "int_fields": ints,
                "replays": len(list(view_module.REPLAY_DIR.iterdir())),
                "log_errors": lab.log.count, "log": lab.log.summaries(3)}
-    print(f"RSS growth over the last two thirds: {growth / 1e6:.1f} MB (goal ≤ 60 MB); "
+    print(f"RSS growth over the last two thirds: {growth / 1e6:.1f} MB (goal ≤ 30 MB); "
           f"connections closed: {len(closed)}; inputs {sum(sent)}, refused {lab.controls.guard.count}")
     print(json.dumps(summary, default=str))
     for c in clients:

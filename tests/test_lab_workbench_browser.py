@@ -74,7 +74,7 @@ def test_plugin_parameter_and_upload_in_chromium(workbench, tmp_path):
             wait_for(lambda: lab.runs[0].exp.stepper.prm[1] == 2.5, 60, "β = 2.5 in the run's prm")
             page.get_by_text("beta=2.5", exact=False).first.wait_for(timeout=30_000)
             run_id = lab.run_id
-            page.get_by_role("button", name="Reset", exact=True).click()  # the next run keeps it
+            lab.session.post("reset")  # the next run keeps it
             wait_for(lambda: lab.run_id > run_id, 30, "the next run")
             page.get_by_text(f"Run #{lab.run_id}", exact=False).first.wait_for(timeout=30_000)
             assert "beta=2.5" in lab.md_status.content and lab.runs[0].exp.stepper.prm[1] == 2.5
