@@ -25,6 +25,9 @@ or on one base (overlay), with an error lens that magnifies the tracking error.
   uploads.py   the Lab's uploads (URDF, waypoints CSV)
   push.py      the Lab's frames: scene, labels, plots, readouts in one batch
   downloads.py the Lab's exports and replay requests
+  netparams.py the networks' own declared parameters as controls (live into prm, or a new run)
+  netupload.py a network file uploaded (--allow-upload-code): checked, compiled in the stepping process
+  startpose.py the start-pose sliders (one per arm joint)
   server.py    LabLoop, the flags and main()
 """
 
