@@ -185,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         threads.append(threading.Thread(target=upload, daemon=True))
     t0 = time.monotonic()
     samples: list[tuple[float, int]] = [(0.0, tree_rss())]
+    server_samples: list[int] = [own_rss()]  # the lab's process alone (the rest: its stepping process)
     for th in threads:
         th.start()
     snap0 = None
@@ -192,6 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         while (t := time.monotonic() - t0) < args.seconds:
             time.sleep(min(5.0, args.seconds - t))
             samples.append((time.monotonic() - t0, tree_rss()))
+            server_samples.append(own_rss())
             if args.trace and snap0 is None and samples[-1][0] >= args.seconds / 3:
                 import tracemalloc
 
@@ -213,19 +215,25 @@ def main(argv: list[str] | None = None) -> int:
         for stat in top:
             print(f"{stat.size_diff / 1e6:+8.2f} MB in {stat.count_diff:+d} blocks:")
             print("\n".join("      " + line for line in stat.traceback.format()[-8:]))
-    third = next(rss for t, rss in samples if t >= args.seconds / 3)
+    i3 = next(i for i, (t, _) in enumerate(samples) if t >= args.seconds / 3)
+    third = samples[i3][1]
     growth = samples[-1][1] - third
+    server_growth = server_samples[-1] - server_samples[i3]
     closed = [c.closed for c in clients if c.closed]
     summary = {"seconds": args.seconds, "threads": args.threads, "models": models, "arenas": arenas or "glibc",
                "workbench": args.workbench, "uploads": len(upload_results), "upload_id": lab.session.upload_id,
                "inputs": sum(sent),
                "refused": lab.controls.guard.count, "rss_start_mb": round(samples[0][1] / 1e6, 1),
                "rss_at_one_third_mb": round(third / 1e6, 1), "rss_end_mb": round(samples[-1][1] / 1e6, 1),
-               "growth_last_two_thirds_mb": round(growth / 1e6, 1), "connections_closed": closed,
+               "growth_last_two_thirds_mb": round(growth / 1e6, 1),
+               "lab_process_growth_last_two_thirds_mb": round(server_growth / 1e6, 1),
+               "stepping_process_growth_last_two_thirds_mb": round((growth - server_growth) / 1e6, 1),
+               "connections_closed": closed,
                "send_errors": len(errors), "send_error_examples": sorted(set(errors))[:3], "int_fields": ints,
                "replays": len(list(view_module.REPLAY_DIR.iterdir())),
                "log_errors": lab.log.count, "log": lab.log.summaries(3)}
-    print(f"RSS growth over the last two thirds: {growth / 1e6:.1f} MB (goal ≤ 30 MB); "
+    print(f"RSS growth over the last two thirds: {growth / 1e6:.1f} MB (goal ≤ 30 MB; the lab's process "
+          f"{server_growth / 1e6:+.1f} MB, its stepping process {(growth - server_growth) / 1e6:+.1f} MB); "
           f"connections closed: {len(closed)}; inputs {sum(sent)}, refused {lab.controls.guard.count}")
     print(json.dumps(summary, default=str))
     for c in clients:

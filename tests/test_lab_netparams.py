@@ -114,3 +114,15 @@ def test_each_declared_parameter_is_a_control_live_and_guarded(lab):
     _frames(lab, 3)
     assert sorted(lab.session.models) == ["my-znn", "qp"]
     assert not np_.folders[SBP].visible and np_.folders["my-znn"].visible
+
+
+def test_paper_preset_resets_the_networks_own_parameters(lab):
+    _frames(lab, 2)
+    lab.netparams.handles[("my-znn", "beta")][0].value = 4.0
+    _frames(lab, 2)
+    assert lab.runs[0].exp.stepper.prm[1] == 4.0
+    lab._paper_preset()
+    lab.session._dirty_at = -1e9
+    _frames(lab, 2)
+    assert lab.runs[0].exp.stepper.prm[1] == 1.0 and lab.netparams.values == {}
+    assert lab.netparams.handles[("my-znn", "beta")][0].value == 1.0

@@ -126,7 +126,7 @@ class LabGui:
         self.btn_play.on_click(lambda _e: self.session.post("toggle_play"))
         self.btn_reset.on_click(lambda _e: self.session.post("reset"))
         self.btn_step.on_click(lambda _e: self.session.post("single_step"))
-        self.btn_paper.on_click(lambda _e: self.controls.set_values(C.paper_preset(self.specs)))
+        self.btn_paper.on_click(lambda _e: self._paper_preset())
         self.cb_loop.on_update(lambda _e: self.session.post("set_loop", bool(self.cb_loop.value)))
         C.guard_dropdown(self.dd_speed, lambda: self.session.post("set_speed", self.dd_speed.value), guard)
         self.btn_replay.on_click(lambda e: self.start_replay(e.client))
@@ -147,6 +147,11 @@ class LabGui:
             session.post("set_model_args", model, self.netparams.all_args().get(model, ()))
         else:
             session.mark_dirty()
+
+    def _paper_preset(self) -> None:
+        """Every parameter back to its default: the controls', and the networks' own (app.lab.netparams)."""
+        self.netparams.reset()
+        self.controls.set_values(C.paper_preset(self.specs))
 
     def _on_start_pose(self, q0: str | None) -> None:
         """The start-pose sliders (app.lab.startpose) moved, or "Home pose" (None): a new run from there."""

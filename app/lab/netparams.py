@@ -116,7 +116,17 @@ class NetParams:
 
     def all_args(self) -> dict[str, tuple[tuple[str, float], ...]]:
         """{model: model_args} of every model given a value here (the session's ``args_source``)."""
-        return {m: tuple(sorted(v.items())) for m, v in self.values.items() if v}
+        return {m: tuple(sorted(list(v.items()))) for m, v in list(self.values.items()) if v}
+
+    def reset(self) -> None:
+        """Every network's own parameters back to their declared defaults (the paper preset button)."""
+        self.values.clear()
+        self._showing = True
+        try:
+            for h, p, kind in self.handles.values():
+                h.value = round(math.log10(p.default), 6) if kind == "log" else float(p.default)
+        finally:
+            self._showing = False
 
     def show(self, runs) -> None:
         """Show the folders of the networks in ``runs`` (building them on first use), hide the others,

@@ -314,6 +314,7 @@ def serve(conn, prewarm: tuple | None = None) -> None:
 
 
 def _serve(conn, ch: _Channel, robots: dict) -> None:
+    from .memory import trim
     from .netupload import Checks
 
     exps: list[Experiment] = []
@@ -387,6 +388,8 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
             else:
                 raise ValueError(f"unknown command {op!r}")
             ch.send(("ok", reply))
+            if op in ("warm", "setup") or (op == "upload_status" and reply is not None):
+                trim()  # numba's compile (LLVM) freed tens of MB: back to the system (app.lab.memory)
         except Exception:  # noqa: BLE001 - the child's boundary: the parent raises RemoteError with it
             ch.send(("error", traceback.format_exc()))
     views = []
