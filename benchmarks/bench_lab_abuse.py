@@ -222,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     closed = [c.closed for c in clients if c.closed]
     summary = {"seconds": args.seconds, "threads": args.threads, "models": models, "arenas": arenas or "glibc",
                "workbench": args.workbench, "uploads": len(upload_results), "upload_id": lab.session.upload_id,
+               "stepping_processes_replaced": lab.session.recycled,
                "inputs": sum(sent),
                "refused": lab.controls.guard.count, "rss_start_mb": round(samples[0][1] / 1e6, 1),
                "rss_at_one_third_mb": round(third / 1e6, 1), "rss_end_mb": round(samples[-1][1] / 1e6, 1),

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing as mp
-import threading
+import os
 import traceback
 from collections.abc import Callable
 from multiprocessing import shared_memory
@@ -40,11 +40,11 @@ import numpy as np
 
 import solvers
 from robots.control import Experiment, ExperimentConfig
-from robots.warmup import CompileWatch
+
+from .remote_channel import HEARTBEAT, _Channel  # noqa: F401 - HEARTBEAT: re-exported
 
 TIMEOUT = 30.0  # [s] of silence before a command fails (a setup loads robots; a step takes milliseconds)
 START_TIMEOUT = 120.0  # [s] for the child's first answer (spawn: imports numpy, numba, Pinocchio; a busy machine)
-HEARTBEAT = 0.5  # [s] between the child's progress messages while numba compiles
 OnProgress = Callable[[int, int, str, bool], None]  # (models done, models in all, label, compiling)
 NUMERICAL = (ArithmeticError, ValueError, np.linalg.LinAlgError, solvers.SolverError)
 
@@ -86,6 +86,8 @@ class RemoteStepper:
         from solvers.plugins import shipped
 
         args = (child,) if prewarm is None else (child, (*prewarm, offline, shipped()))
+        self._target = target
+        self.base_rss = 0  # the child's resident size after its first set-up [B] (0: none yet)
         self._proc = ctx.Process(target=target or serve, args=args, name="lab-stepping", daemon=True)
         self._proc.start()
         child.close()
@@ -107,6 +109,26 @@ class RemoteStepper:
     @property
     def alive(self) -> bool:
         return self._proc.is_alive()
+
+    def rss(self) -> int:
+        """The child's resident size [B] (0 where /proc cannot tell)."""
+        try:
+            with open(f"/proc/{self._proc.pid}/statm") as f:
+                return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, IndexError):
+            return 0
+
+    @property
+    def growth(self) -> int:
+        """[B] the child grew since its first set-up: mostly the compiled kernels of every network it
+        ran (numba never unloads compiled code)."""
+        return self.rss() - self.base_rss if self.base_rss else 0
+
+    def fresh(self) -> RemoteStepper:
+        """A new child like this one (it loads the kernels it needs from numba's cache); this one is closed."""
+        new = RemoteStepper(self.offline, on_progress=self.on_progress, target=self._target)
+        self.close()
+        return new
 
     def _call(self, msg, timeout: float | None = None):
         """Send a command; wait for its reply, passing progress messages on (the wait for the next
@@ -158,6 +180,8 @@ class RemoteStepper:
             for mine, theirs in zip(_state_vectors(e), views, strict=True):
                 if not np.array_equal(mine, theirs, equal_nan=True):
                     raise RemoteError("the stepping process built a different experiment")
+        if not self.base_rss:
+            self.base_rss = self.rss()
 
     def step(self, exps: list[Experiment], which: list[int], n: int) -> dict[int, str]:
         """Step runs ``which`` by up to n steps; sync them. Returns {run: error text} for the runs
@@ -228,53 +252,6 @@ class RemoteStepper:
             self._proc.terminate()
             self._proc.join(2.0)  # a loaded machine: give SIGTERM a moment before anyone asks alive
         self._release()
-
-
-class _Channel:
-    """The child's end of the pipe: replies from the command loop, progress from the heartbeat
-    thread (one lock: a message is never interleaved with another; a heartbeat checks "compiling"
-    under the lock, so none follows the reply of the command whose compile it reports)."""
-
-    def __init__(self, conn):
-        self.conn = conn
-        self.lock = threading.Lock()
-        self.progress: tuple[int, int, str] = (0, 0, "")  # the warm-up's last progress
-        self.watch = CompileWatch()
-        self.warming: int | None = None  # during a warm-up: the compile count at its start
-        self._stop = threading.Event()
-
-    def send(self, msg) -> None:
-        with self.lock:
-            self.conn.send(msg)
-
-    def report(self, done: int, total: int, label: str, compiling: bool) -> None:
-        self.progress = (done, total, label)
-        self.send(("progress", done, total, label, compiling))
-
-    def compiled(self) -> bool:
-        """numba compiles now, or compiled during the warm-up in progress."""
-        return self.watch.compiling or (self.warming is not None and self.watch.compiles > self.warming)
-
-    def heartbeat(self) -> None:
-        """Every HEARTBEAT s while numba compiles, or a warm-up runs (which compiles or loads kernels
-        from numba's cache: seconds on a busy machine): the parent knows the child is alive."""
-        while not self._stop.wait(HEARTBEAT):
-            with self.lock:
-                if self.watch.compiling or self.warming is not None:
-                    done, total, label = self.progress
-                    try:
-                        self.conn.send(("progress", done, total, label or self.watch.current, self.compiled()))
-                    except (OSError, BrokenPipeError):
-                        return
-
-    def __enter__(self) -> _Channel:
-        self.watch.__enter__()
-        threading.Thread(target=self.heartbeat, name="lab-stepping-heartbeat", daemon=True).start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stop.set()
-        self.watch.__exit__()
 
 
 def _warm(ch: _Channel, robots: dict, config: ExperimentConfig, models: list[str], offline, plugins=()):

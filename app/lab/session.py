@@ -48,6 +48,7 @@ from .runs import Run, consistency_warnings, stability_notes
 from .stepping import EARLY_STEPS, SAMPLES_PER_SECOND, SPEEDS, Stepping, startup_log
 
 Source = Callable[[], tuple[ExperimentConfig, list[str]]]
+STEPPER_GROWTH_LIMIT = 64_000_000  # [B] see Session.stepper_growth_limit
 __all__ = ["EARLY_STEPS", "SAMPLES_PER_SECOND", "SPEEDS", "Session", "Source", "compile_status", "startup_log"]
 
 
@@ -119,6 +120,10 @@ class Session(RobotLoads, Stepping, SessionUploads):
         self._args: dict[str, tuple] = {}  # the args the runs were built with (or set live since)
         self.live_changes: dict[str, str] = {}  # model → "beta=2 set live at t = 3.200 s" (the header)
         self._init_uploads()
+        # [B] a stepping process that grew more than this is replaced at the next restart of the runs
+        # (choice: 64 MB, a few dozen networks' kernels; 0: never; _recycle_remote)
+        self.stepper_growth_limit = STEPPER_GROWTH_LIMIT
+        self.recycled = 0  # stepping processes replaced so far
         self.worker = None  # app.lab.worker.Worker while the stepping thread runs
         self.remote = None  # app.lab.remote.RemoteStepper while the runs step in a child process
 
@@ -178,6 +183,19 @@ class Session(RobotLoads, Stepping, SessionUploads):
                 startup_log.info("compiled the solver kernels (numba caches them for the next start)")
             self.compiling = text
             self.version += 1
+
+    def _recycle_remote(self) -> None:
+        """Before the runs restart: a stepping process that grew more than ``stepper_growth_limit``
+        since its first set-up (the kernels of networks it ran before; numba never unloads them) is
+        replaced by a fresh one, which loads only the kernels of the new runs from numba's cache.
+        Not while an upload is checked there."""
+        limit = self.stepper_growth_limit
+        if not limit or self.upload_busy or getattr(self.remote, "growth", 0) <= limit:
+            return
+        grown = self.remote.growth
+        self.remote = self.remote.fresh()
+        self.recycled += 1
+        startup_log.info("replaced the stepping process (it had grown %.0f MB since its first runs)", grown / 1e6)
 
     def _remote_failed(self, exc: Exception) -> None:
         self.log.error("step", exc)
@@ -247,6 +265,7 @@ class Session(RobotLoads, Stepping, SessionUploads):
                 return False
             if self.remote is not None:  # a new model's kernels: compiled in the child first (not under the lock)
                 try:
+                    self._recycle_remote()
                     self.remote.warm(cfg, models)
                 except RuntimeError as exc:  # (RemoteError) the child failed: step here from now on
                     self._remote_failed(exc)

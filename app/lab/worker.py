@@ -66,10 +66,10 @@ class Worker(threading.Thread):
                     next_t, delay = time.monotonic(), 0.0
                 self._stop_event.wait(delay)
         finally:
-            if remote is not None:
-                with s.lock:
-                    s.remote = None
-                remote.close()
+            with s.lock:
+                current, s.remote = s.remote, None
+            for r in {id(r): r for r in (remote, current) if r is not None}.values():
+                r.close()  # (the session may have replaced the child: Session._recycle_remote)
 
     def stop(self, timeout: float = 5.0) -> None:
         self._stop_event.set()
