@@ -87,6 +87,11 @@ def _run(argv: list[str]) -> int:
     where = f"scheduler {address}" if address else f"local cluster, {ns.workers or os.cpu_count()} worker(s)"
     print(f"sweep: {axes} = {len(sweep.configs)} runs, {len(sweep.configs) - n_todo} already in {ns.out}, "
           f"{n_todo} to run on the {where}", flush=True)
+    from solvers.plugins import shipped
+
+    from .store import save_plugins
+
+    save_plugins(ns.out, shipped())  # report OUT loads them (the folder keeps their text)
     counts = None
     try:
         with store:

@@ -6,6 +6,11 @@ other statuses, then the median and p95 of the max tracking error and of the med
 t_c, over the runs that reached T (``done`` or ``limit``; a diverged run's error before it blew up
 would flatter it). ``—``: no run of the cell reached T.
 
+Plugins (``--plugin``): the networks of the plugin files the sweep kept in ``OUT/plugins/``
+(``store.save_plugins``) are loaded first, then the ``--plugin`` files or modules given here (an
+installed package's entry points load by themselves), so a sweep of a plugin network reports
+without its original file.
+
 Writes ``OUT/report.md``, ``OUT/report.csv`` and, in ``OUT/figures/``:
   stability_<model>.png  per model, two swept fields (``--axes X,Y``; default dt × t_c, else the
                          swept numbers, else the model), coloured by the median max tracking error,
@@ -27,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .grid import FIELDS, fmt_value, sweep_from_spec
-from .store import read_rows, read_spec
+from .store import load_plugins, read_rows, read_spec
 
 REACHED = ("done", "limit")
 STATS = (("max_tracking_error_m", "max err"), ("median_residual_after_tc", "median residual"))
@@ -272,6 +277,7 @@ def fixed_note(spec: dict, row: dict) -> str:
 def report(out: Path | str, axes_arg: str | None = None) -> tuple[str, list[Path], int]:
     """Write the tables and figures of sweep folder ``out``. Returns (markdown, figure paths, other rows)."""
     out = Path(out)
+    load_plugins(out)  # the networks of the plugin files the sweep kept (a PluginError is a ValueError)
     spec, rows, other = load(out)
     if not rows:
         raise ValueError(f"{out} holds no finished run of its sweep yet")
@@ -289,8 +295,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m app.sweep report", description=__doc__.split("\n")[0])
     ap.add_argument("out", help="the sweep folder (--out of the sweep)")
     ap.add_argument("--axes", default=None, metavar="X,Y", help="the stability map's two swept fields")
+    from app.cli import add_plugin_flag, preload_plugins
+
+    add_plugin_flag(ap)
     ns = ap.parse_args(argv)
     try:
+        preload_plugins(list(argv) if argv is not None else sys.argv[1:])  # --plugin, entry points
         md, figs, other = report(ns.out, ns.axes)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)

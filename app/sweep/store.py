@@ -10,6 +10,10 @@ Ctrl-C loses at most the line being written (a torn last line is dropped on reop
 is redone). ``results.parquet`` holds the same rows with types; it is rewritten atomically (temp file
 + rename) at most every few seconds and on close, so it is never half-written.
 
+``OUT/plugins/`` keeps the text of every plugin file the sweep used (``solvers.plugins.shipped``: one
+``<module name>.py`` each, and ``plugins.json``, the list of (original path, stored file)), so that
+``report`` loads the same networks without the original files (:func:`save_plugins`, :func:`load_plugins`).
+
 ``OUT/sweep.json`` records which sweep the folder holds (axes, fixed values, scenario). Opening a
 folder that holds a different sweep raises unless ``force``; with ``force`` the new spec is recorded
 and the rows already there are kept (rows whose config hash is in the new sweep are reused, the
@@ -32,6 +36,7 @@ META = ("config_hash", "status", "message", "task_wall_time_s", "task_compile_s"
 CONFIG_COLUMNS = tuple(f.name for f in fields(ExperimentConfig))
 _SKIP = {"robot", "path", "model", "status", "message", "config"}  # already in META / the config
 CSV_NAME, PARQUET_NAME, SPEC_NAME = "results.csv", "results.parquet", "sweep.json"
+PLUGIN_DIR, PLUGIN_INDEX = "plugins", "plugins.json"
 
 
 def flatten_summary(summary: dict) -> dict:
@@ -117,6 +122,52 @@ def read_rows(out: Path | str) -> list[dict]:
 def read_spec(out: Path | str) -> dict | None:
     p = Path(out) / SPEC_NAME
     return json.loads(p.read_text()) if p.exists() else None
+
+
+def save_plugins(out: Path | str, items: list[tuple[str, str]]) -> list[Path]:
+    """Keep the plugin files ``items`` ((original path, text), ``solvers.plugins.shipped()``) in
+    ``OUT/plugins/``; entries already there stay (a resumed sweep with one more plugin keeps both).
+    Returns the stored files."""
+    from solvers.plugins import module_name_for
+
+    if not items:
+        return []
+    folder = Path(out) / PLUGIN_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    index_path = folder / PLUGIN_INDEX
+    index = json.loads(index_path.read_text()) if index_path.exists() else []
+    stored = []
+    for where, text in items:
+        name = module_name_for(Path(where), text) + ".py"  # the text's hash is in the name: no clash
+        target = folder / name
+        if not target.exists() or target.read_text() != text:
+            tmp = target.with_suffix(".tmp")
+            tmp.write_text(text)
+            os.replace(tmp, target)
+        if not any(e["file"] == name for e in index):
+            index.append({"where": str(where), "file": name})
+        stored.append(target)
+    tmp = index_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(index, indent=1) + "\n")
+    os.replace(tmp, index_path)
+    return stored
+
+
+def stored_plugins(out: Path | str) -> list[tuple[str, str]]:
+    """(original path, text) of the plugin files kept in ``OUT/plugins/`` (none: [])."""
+    folder = Path(out) / PLUGIN_DIR
+    index_path = folder / PLUGIN_INDEX
+    if not index_path.exists():
+        return []
+    return [(e["where"], (folder / e["file"]).read_text()) for e in json.loads(index_path.read_text())]
+
+
+def load_plugins(out: Path | str) -> list[str]:
+    """Register the networks of the plugin files kept in ``OUT/plugins/`` (as a sweep worker does:
+    ``solvers.plugins.load_shipped``). Returns their names. A broken stored file raises PluginError."""
+    from solvers.plugins import load_shipped
+
+    return [n.name for n in load_shipped(stored_plugins(out))]
 
 
 def _drop_torn_line(path: Path) -> None:
