@@ -24,6 +24,7 @@ from .paths import PATHS
 from .specs import ROBOTS, SPECS
 
 JOINT_LIMIT_PRESETS = ("robot", "paper")
+PROBLEMS = ("robot", "eq25")  # the ``problem`` field: a §5 robot experiment, or §4's eq. (25)
 
 
 def is_waypoint_file(path) -> bool:
@@ -188,6 +189,11 @@ class ExperimentConfig:
                              ours=True, group="Your arm")
     check_reach: bool = _f(True, "refuse a path that lies beyond the arm's reach before the start "
                            "(status unreachable); --no-check-reach runs into it", ours=True)
+    # --- the problem (issue 22): a §5 robot experiment, or the §4 numerical example of eq. (25)
+    problem: str = _f("robot", "the problem: robot = a §5 experiment (robot × path × model); eq25 = the §4 "
+                      "numerical example, the TVQP of eq. (25) with the network's γ, t_c, α, ζ, noise, dt, "
+                      "integrator, seed and duration (no robot: the arm's and the path's fields are unused; "
+                      "app.lab.eq25_runs)", PROBLEMS, group="Problem")
 
     def validate(self) -> ExperimentConfig:
         """Raise ValueError naming the first bad field and its valid choices / range."""
@@ -280,9 +286,11 @@ class ExperimentConfig:
         return int(round(self.duration / self.dt))
 
     def to_dict(self) -> dict:
-        """The fields as a dict; ``activation`` and ``model_args`` only when set (so the config hash of a
-        sweep row from before they existed is unchanged)."""
+        """The fields as a dict; ``activation``, ``model_args`` and ``problem`` only when set (so the config
+        hash of a sweep row from before they existed is unchanged)."""
         d = asdict(self)
+        if d["problem"] == "robot":  # the default: omitted (sweep row hashes from before it are unchanged)
+            del d["problem"]
         if d["activation"] is None:
             del d["activation"]
         if d["model_args"]:

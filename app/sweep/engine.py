@@ -8,9 +8,10 @@
   go to an existing scheduler. Its workers must import this project at the same version
   (``pip install -e .`` on every worker machine); this is checked before any task is sent.
 
-Each task runs the same :class:`robots.control.Experiment` as ``python -m app --headless`` and
-returns its row (the headless summary, flattened). A task that raises becomes a row with status
-``error`` and the exception as message. A worker that dies (killed, out of memory) has its tasks
+Each task runs the same :class:`robots.control.Experiment` as ``python -m app --headless`` (with
+``problem=eq25``: the §4 example's run, ``app.sweep.eq25``) and returns its row (the headless
+summary, flattened). A task that raises becomes a row with status ``error`` and the exception as
+message. A worker that dies (killed, out of memory) has its tasks
 rescheduled on the others by the scheduler; after ``distributed.scheduler.allowed-failures``
 deaths a task is recorded as ``error`` (``KilledWorker``). Rows are stored as they arrive, keyed
 by the config hash, so nothing is lost or stored twice.
@@ -84,6 +85,11 @@ def warm_worker(configs: list[dict]) -> dict:
         for config in configs:
             cfg = ExperimentConfig(**config)
             try:
+                if cfg.problem == "eq25":  # the §4 example: no robot (app.sweep.eq25)
+                    from .eq25 import warm as warm_eq25
+
+                    warm_eq25(cfg)
+                    continue
                 _warm(cfg, _robot(cfg))
             except ValueError:  # a configuration its run refuses (it becomes an error row): nothing to warm
                 pass
@@ -104,6 +110,13 @@ def run_task(config: dict) -> dict:
             from robots.control import Experiment, ExperimentConfig
 
             cfg = ExperimentConfig(**config)
+            if cfg.problem == "eq25":  # the §4 numerical example (app.sweep.eq25): no robot
+                from .eq25 import run as run_eq25
+
+                status, message, metrics = run_eq25(cfg.validate())
+                row = make_row(config, h, status, message, metrics)
+                row["task_wall_time_s"], row["task_compile_s"] = time.perf_counter() - tic, watch.seconds
+                return row
             robot = _robot(cfg)
             ex = Experiment(cfg, robot)  # (a refused configuration raises here, before any warm-up)
             _warm(cfg, robot)
@@ -268,11 +281,12 @@ def _short(status_counts: Counter) -> str:
 
 
 def run_sweep(sweep: Sweep, store: ResultStore, client, progress: bool = True,
-              on_row: Callable[[dict, object], None] | None = None) -> Counter:
+              on_row: Callable[[dict, object], None] | None = None, cancel: threading.Event | None = None) -> Counter:
     """Submit every configuration not yet in ``store``; store each row as it finishes.
 
     Returns the status counts of the rows stored in this call. KeyboardInterrupt cancels the
-    remaining futures (the rows already stored stay) and propagates.
+    remaining futures (the rows already stored stay) and propagates. ``cancel`` (the lab's
+    Monte-Carlo): once set, the remaining futures are cancelled and this returns (rows kept).
     """
     from distributed import as_completed
     from tqdm import tqdm
@@ -288,6 +302,15 @@ def run_sweep(sweep: Sweep, store: ResultStore, client, progress: bool = True,
                          retries=0)
     bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress, smoothing=0.05,
                dynamic_ncols=True)
+    over = threading.Event()
+    if cancel is not None:
+        def watch() -> None:  # the loop below waits on the next result: cancel from here
+            while not over.wait(0.2):
+                if cancel.is_set():
+                    client.cancel(futures)
+                    return
+
+        threading.Thread(target=watch, name="tvqp-sweep-cancel", daemon=True).start()
     try:
         for fut, result in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
             if fut.cancelled():  # cancelled from outside: not a result, redone on the next run
@@ -309,5 +332,6 @@ def run_sweep(sweep: Sweep, store: ResultStore, client, progress: bool = True,
         client.cancel(futures)
         raise
     finally:
+        over.set()
         bar.close()
     return counts

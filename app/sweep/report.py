@@ -36,6 +36,14 @@ from .store import load_plugins, read_rows, read_spec
 
 REACHED = ("done", "limit")
 STATS = (("max_tracking_error_m", "max err"), ("median_residual_after_tc", "median residual"))
+# a sweep of the §4 example (problem=eq25, app.sweep.eq25): the error is max |x − x*| after t_c
+EQ25_STATS = (("max_error_after_tc", "max ‖x−x*‖∞ after t_c"), ("median_residual_after_tc", "median residual"))
+
+
+def stats_for(spec: dict) -> tuple:
+    """The two figures of a sweep's cells: STATS, or EQ25_STATS for a sweep of eq. (25)."""
+    problem = spec["fixed"].get("problem") or (spec["axes"].get("problem") or [None])[0]
+    return EQ25_STATS if problem == "eq25" else STATS
 
 
 def load(out: Path | str) -> tuple[dict, list[dict], int]:
@@ -65,7 +73,7 @@ def _grid_order(axes: dict, fields_: list[str]):
     return key
 
 
-def cells(rows: list[dict], axes: dict) -> list[dict]:
+def cells(rows: list[dict], axes: dict, stats: tuple = STATS) -> list[dict]:
     """Per cell: its field values, n, success rate, statuses, median/p95 of the STATS (grid order)."""
     fields_ = cell_fields(axes)
     groups: dict[tuple, list[dict]] = {}
@@ -83,7 +91,7 @@ def cells(rows: list[dict], axes: dict) -> list[dict]:
                  statuses=", ".join(f"{k} {v}" for k, v in sorted(statuses.items())),
                  reached=len(reached),
                  failure=max((s for s in statuses if s not in REACHED), key=statuses.get, default=None))
-        for col, _ in STATS:
+        for col, _ in stats:
             vals = [r.get(col) for r in reached]
             c[f"{col}_median"] = _q(vals, 50)
             c[f"{col}_p95"] = _q(vals, 95)
@@ -95,9 +103,9 @@ def _fmt(v) -> str:
     return "—" if v is None else (f"{v:.2e}" if isinstance(v, float) else str(v))
 
 
-def write_tables(cs: list[dict], fields_: list[str], out: Path) -> str:
-    cols = fields_ + ["n", "success", "statuses"] + [f"{c}_{s}" for c, _ in STATS for s in ("median", "p95")]
-    heads = fields_ + ["runs", "success", "statuses"] + [f"{lab} {s}" for _, lab in STATS for s in ("median", "p95")]
+def write_tables(cs: list[dict], fields_: list[str], out: Path, stats: tuple = STATS) -> str:
+    cols = fields_ + ["n", "success", "statuses"] + [f"{c}_{s}" for c, _ in stats for s in ("median", "p95")]
+    heads = fields_ + ["runs", "success", "statuses"] + [f"{lab} {s}" for _, lab in stats for s in ("median", "p95")]
     lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
     for c in cs:
         cells_ = ([fmt_value(c[k]) for k in fields_] + [str(c["n"]), f"{100 * c['success']:.0f} %", c["statuses"]]
@@ -146,7 +154,8 @@ def _label(k: str, v) -> str:
 
 def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None,
                    per_file: tuple[str, ...] | None = None, note: str | Callable[[dict], str] = "",
-                   cell: tuple[float, float] = (1.45, 0.75)) -> list[Path]:
+                   cell: tuple[float, float] = (1.45, 0.75), stat: str = "max_tracking_error_m",
+                   stat_label: str = "max tracking error [m]") -> list[Path]:
     """Stability maps: one PNG per combination of ``per_file`` (default: the model, unless it is an axis),
     one panel per combination of the remaining swept fields, x × y cells coloured by the median max
     tracking error. A file with no measured cell is not written."""
@@ -158,7 +167,7 @@ def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None,
         per_file = ("model",) if "model" in axes and "model" not in (x, y) else ()
     facets = [k for k in cell_fields(axes) if k not in (x, y, *per_file)]
     xs, ys = axes[x], (axes[y] if y else [None])
-    col = "max_tracking_error_m_median"
+    col = f"{stat}_median"
     vals = [c[col] for c in cs if c[col] is not None and c[col] > 0]
     norm = LogNorm(min(vals), max(vals)) if vals and min(vals) < max(vals) else None
     combos = list(itertools.product(*(axes[k] for k in facets)))
@@ -202,7 +211,7 @@ def plot_stability(cs: list[dict], axes: dict, out: Path, x: str, y: str | None,
             ax.set_title(", ".join(fmt_value(v) for v in sel.values()), fontsize=9)
         if im is not None:
             fig.colorbar(im, ax=axs.ravel().tolist(), shrink=0.9,
-                         label="max tracking error [m]\n(median over seeds)")
+                         label=f"{stat_label}\n(median over seeds)")
         head = ", ".join(_label(k, v) for k, v in file_sel.items())
         text = note(file_sel) if callable(note) else note
         fig.suptitle(f"stability map{': ' + head if head else ''}\n{text + '; ' if text else ''}"
@@ -222,7 +231,8 @@ def _outline():
     return [patheffects.withStroke(linewidth=2, foreground="k")]
 
 
-def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40) -> list[Path]:
+def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40, stat: str = "max_tracking_error_m",
+                    stat_label: str = "max tracking error [m]") -> list[Path]:
     """Box plots of the max tracking error over the seeds, one box per cell, coloured by model."""
     import solvers
 
@@ -243,7 +253,7 @@ def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40)
         fig, ax = plt.subplots(figsize=(2.0 + 0.95 * len(ks), 4.2), layout="constrained")
         for i, k in enumerate(ks):
             rs = groups[k]
-            v = [r["max_tracking_error_m"] for r in rs if r["status"] in REACHED and r["max_tracking_error_m"]]
+            v = [r[stat] for r in rs if r["status"] in REACHED and r.get(stat)]
             model = dict(zip(fields_, k, strict=True)).get("model")
             color = solvers.get_spec(model).color_hex if model in solvers.MODELS else "C0"
             if v:
@@ -257,7 +267,7 @@ def plot_montecarlo(rows: list[dict], axes: dict, out: Path, per_page: int = 40)
         ax.set_yscale("log")
         ax.set_xticks(range(len(ks)), ["\n".join(fmt_value(v) for v in k) for k in ks], fontsize=7)
         ax.set_xlim(-0.7, len(ks) - 0.3)
-        ax.set_ylabel("max tracking error [m]")
+        ax.set_ylabel(stat_label)
         ax.set_title(f"Monte-Carlo over {len(axes['seed'])} seeds ({' / '.join(fields_)}; ✗k = runs not reaching T)",
                      fontsize=9, pad=14)
         name = "montecarlo.png" if page == 0 else f"montecarlo_{page // per_page + 1}.png"
@@ -283,11 +293,14 @@ def report(out: Path | str, axes_arg: str | None = None) -> tuple[str, list[Path
         raise ValueError(f"{out} holds no finished run of its sweep yet")
     axes = spec["axes"]
     fields_ = cell_fields(axes)
-    cs = cells(rows, axes)
-    md = write_tables(cs, fields_, out)
+    stats = stats_for(spec)
+    cs = cells(rows, axes, stats)
+    md = write_tables(cs, fields_, out, stats)
     x, y = choose_axes(axes, axes_arg)
-    figs = (plot_stability(cs, axes, out / "figures", x, y, note=fixed_note(spec, rows[0]))
-            + plot_montecarlo(rows, axes, out / "figures"))
+    label = "max tracking error [m]" if stats is STATS else stats[0][1]
+    figs = (plot_stability(cs, axes, out / "figures", x, y, note=fixed_note(spec, rows[0]), stat=stats[0][0],
+                           stat_label=label)
+            + plot_montecarlo(rows, axes, out / "figures", stat=stats[0][0], stat_label=label))
     return md, figs, other
 
 
