@@ -104,6 +104,7 @@ class Eq25Runs:
         self._xstar_solver = solvers.QPSolver(self.dims)
         self.k = 0  # the next step's index
         self.total_steps = 0
+        self.warm = False  # a first step was taken (the kernels are loaded)
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:

@@ -48,6 +48,7 @@ class Eq25Session:
         self.run_id = self.settings_id = self.version = self.frames = 0
         self.total_steps, self.steps_rate, self.rtf = 0, 0.0, 0.0
         self.warning = ""
+        self.compiling = ""  # while the first step loads the kernels (the status line's text)
         self.last_change: dict = {}
         self.offline = True  # (Worker's interface; nothing is loaded)
         self.worker = None  # app.lab.worker.Worker while the stepping thread runs
@@ -163,6 +164,9 @@ class Eq25Session:
             target = math.floor(self._owed + 1e-9)
         t0, budget, done = self.clock(), self.step_budget / self.frame_hz, 0
         chunk, before = max(1, runs.sample_every), runs.total_steps
+        if runs.k == 0 and not runs.warm:  # the first step loads (or compiles) the networks' kernels
+            self.compiling = f"⏳ loading the solver kernels of {len(runs.models)} network(s) (numba; first use only)…"
+            self.version += 1
         while done < target and runs.active:
             with self.lock:
                 taken = runs.step(min(chunk, target - done))
@@ -172,6 +176,8 @@ class Eq25Session:
             if self.clock() - t0 > budget:
                 break
         self.total_steps += runs.total_steps - before
+        if self.compiling and runs.k > 0:
+            runs.warm, self.compiling = True, ""
         if single:
             self._single += (target - done) if runs.active else 0
         elif not math.isinf(speed):

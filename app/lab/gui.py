@@ -15,6 +15,8 @@ from robots.control import ExperimentConfig
 
 from . import controls as C
 from . import layout as L
+from .eq25_view import problem_dropdown
+from .montecarlo_panel import MonteCarloPanel
 from .netparams import NetParams, shared_names
 from .plots import JOINT_MODES, WINDOWS
 from .runs import noise_bound
@@ -42,6 +44,8 @@ class LabGui:
         self.md_warning = gui.add_markdown("")
         self.md_refused = gui.add_markdown("", visible=False)  # values refused from a browser (reverted)
         self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": _zeta_rule})
+        self.switch_to: str | None = None  # the Problem dropdown: "eq25" asks the loop for that page (eq25_switch)
+        self.dd_problem = problem_dropdown(gui, "robot", self.controls.guard, self._pick_problem)
         with gui.add_folder("Run"):
             self.btn_play = gui.add_button("Pause")
             self.btn_reset = gui.add_button("Reset")
@@ -83,6 +87,7 @@ class LabGui:
                                ("png", "Download figures (PNG)")):
                 gui.add_button(text).on_click(lambda e, kind=kind: self._download(e.client, kind))
             self.btn_replay = gui.add_button("Record HTML replay (5 s)")
+        self.montecarlo = MonteCarloPanel(gui, self._settings, self.controls.guard, on_error=self._show_error)
         with gui.add_folder("Log", expand_by_default=False):
             self.md_log = gui.add_markdown("no errors")
         with gui.add_folder("Your arm (ours)", expand_by_default=False):
@@ -115,6 +120,10 @@ class LabGui:
         self.btn_shipped.on_click(lambda _e: self.use_shipped_arm())
         self.up_path.on_upload(lambda e: self.upload_waypoints(e.target.value.name, e.target.value.content))
         self._layout_dirty = True
+
+    def _pick_problem(self, problem: str) -> None:
+        if problem != "robot":
+            self.switch_to = problem  # the loop (app.lab.eq25_switch) builds that page
 
     def _on_net_param(self, model: str) -> None:
         """A network's own parameter changed (app.lab.netparams): live into its runs, or a new run."""

@@ -49,34 +49,51 @@ class LabLoop(threading.Thread):
     pushes and the solver has a core of its own.
     """
 
-    def __init__(self, lab: Lab, threaded: bool = True, remote=None):
+    def __init__(self, lab: Lab, threaded: bool = True, remote=None, factory=None):
         super().__init__(name="tvqp-lab-loop", daemon=True)
         self.lab = lab
         self.threaded = threaded
         self.remote = remote  # a stepping process started earlier (main()), for the Worker
+        self.factory = factory  # (problem, config, models) → a page: the Problem switch (app.lab.eq25_switch)
+        self.worker: Worker | None = None
         self._stop_event = threading.Event()
 
     @property
     def loop_errors(self) -> list[str]:
         return [e.summary for e in self.lab.log.entries if e.where == "loop"]
 
-    def run(self) -> None:
-        worker = Worker(self.lab.session, remote=self.remote) if self.threaded else None
-        if worker is None and self.remote is not None:
+    def start_worker(self) -> Worker | None:
+        """The page's stepping thread (the eq. (25) page's runs step in it, not in a child process)."""
+        if not self.threaded:
+            return None
+        in_process = not getattr(self.lab, "stepping_process", True)
+        worker = Worker(self.lab.session, remote=None if in_process else self.remote, process=not in_process,
+                        step_budget=0.5 if in_process else 0.95)  # in process: the GIL is shared with the pushes
+        if in_process and self.remote is not None:
             self.remote.close()
-        if worker is not None:
-            worker.start()
+        self.remote = None
+        worker.start()
+        return worker
+
+    def run(self) -> None:
+        self.worker = self.start_worker()
+        if self.worker is None and self.remote is not None:
+            self.remote.close()
         try:
             self._push_loop()
         finally:
-            if worker is not None:
-                worker.stop()
+            if self.worker is not None:
+                self.worker.stop()
 
     def _push_loop(self) -> None:
         period = 1.0 / self.lab.push_hz
         next_t = time.monotonic()
         while not self._stop_event.is_set():
             try:
+                if getattr(self.lab, "switch_to", None) and self.factory is not None:  # the Problem dropdown
+                    from .eq25_switch import switch
+
+                    switch(self)
                 self.lab.update()
             except Exception as exc:  # noqa: BLE001 - the lab's outermost loop: logged with traceback, shown, goes on
                 self.lab._show_error("loop", exc)
@@ -138,11 +155,35 @@ def lab_models(args: argparse.Namespace, config: ExperimentConfig) -> list[str]:
     return [config.model, *also]
 
 
-def make_lab(server: viser.ViserServer, args: argparse.Namespace, config: ExperimentConfig) -> Lab:
+def make_lab(server: viser.ViserServer, args: argparse.Namespace, config: ExperimentConfig,
+             argv: list[str] | None = None):
+    """The start page: the robot's Lab, or (``--problem eq25``) the eq. (25) page (app.lab.eq25_switch)."""
     speed = "1×" if args.speed == "1x" else args.speed
+    if config.problem == "eq25":
+        from .eq25_switch import start_config, start_models
+        from .eq25_view import Eq25Lab
+
+        config = start_config(config, argv or []).validate()
+        models = start_models(config, lab_models(args, config)[1:], argv or [])
+        return Eq25Lab(server, config, models, speed=speed, loop=not args.no_loop, playing=not args.paused)
     return Lab(server, config, lab_models(args, config), speed=speed, loop=not args.no_loop,
                playing=not args.paused, offline=lab_offline(args), layout=args.layout, lens=args.lens,
                defer_runs=True)
+
+
+def page_factory(server: viser.ViserServer, args: argparse.Namespace):
+    """(problem, config, models) → the page of that problem: the Problem dropdown's switch (app.lab.eq25_switch)."""
+    speed = "1×" if args.speed == "1x" else args.speed
+
+    def make(problem: str, config: ExperimentConfig, models: list[str]):
+        if problem == "eq25":
+            from .eq25_view import Eq25Lab
+
+            return Eq25Lab(server, config, models, speed=speed, loop=not args.no_loop)
+        return Lab(server, config, models, speed=speed, loop=not args.no_loop, offline=lab_offline(args),
+                   layout=args.layout, lens=args.lens, defer_runs=True)
+
+    return make
 
 
 def start_stepping(args: argparse.Namespace, config: ExperimentConfig):
@@ -171,10 +212,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    remote = start_stepping(args, config)
+    remote = start_stepping(args, config) if config.problem == "robot" else None  # eq. (25): no child
     server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
     try:
-        lab = make_lab(server, args, config)
+        lab = make_lab(server, args, config, argv)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         server.stop()
@@ -183,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for msg in plugin_errors:  # shown in the page's Log and status line
         lab.log.error("plugin", PluginError(msg))
-    loop = LabLoop(lab, remote=remote)
+    loop = LabLoop(lab, remote=remote, factory=page_factory(server, args))
     loop.start()
     if threading.current_thread() is threading.main_thread():  # SIGTERM: the same clean stop
         signal.signal(signal.SIGTERM, lambda *_: loop.stop())

@@ -137,6 +137,7 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
         if self._replay is not None:
             self._replay.advance()  # the replay time up to this frame, before its messages
         self.push(now=now)
+        self.montecarlo.refresh()  # the Monte-Carlo folder (app.lab.montecarlo_panel)
         if self._replay_request and self._replay is None:
             self._replay = replay.Replay(self.server, int(5 * self.push_hz), self._replay_request.pop(0),
                                          clock=self.session.clock, plots=self._replay_plots())
