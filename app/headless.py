@@ -118,6 +118,22 @@ def _compile_notice(_name: str) -> None:
     print(COMPILE_NOTICE, file=sys.stderr, flush=True)
 
 
+def _eq25(cfg: ExperimentConfig, as_json: bool) -> int:
+    """``--problem eq25``: one network on eq. (25) (§4), its figures against x* (app.sweep.eq25)."""
+    from app.sweep.eq25 import run as run_eq25
+
+    status, message, metrics = run_eq25(cfg)
+    summary = {"problem": "eq25", "model": cfg.model, "status": status, "message": message, **metrics,
+               "config": cfg.to_dict()}
+    if as_json:
+        print(json.dumps(_clean(summary)))
+    else:
+        for k, v in summary.items():
+            if k != "config":
+                print(f"{k:26s} {v}")
+    return 0 if status == "done" else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     with CompileWatch(on_first=_compile_notice):  # one stderr line if (and when) numba compiles
         return _main(argv)
@@ -153,6 +169,10 @@ def _main(argv: list[str] | None = None) -> int:
             from robots.scenarios import scenario_config
 
             cfg = scenario_config(scenario, **asdict(cfg))  # refuses a robot it cannot run on
+        if cfg.problem == "eq25":  # the §4 numerical example (no robot): app.sweep.eq25's run, §4's preset
+            from app.sweep.eq25 import start_config
+
+            return _eq25(start_config(cfg, argv).validate(), ns.json)
         ex = Experiment(cfg)
     except (ValueError, RuntimeError) as exc:
         if ns.json:

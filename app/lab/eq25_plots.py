@@ -31,7 +31,7 @@ class Eq25Plots:
         with self.panel.add_tab("|x − x*|"):
             self.error = Chart(gui, "max_i |x_i − x*_i| (log)", height)
 
-    def dock(self, gui, width: int = 440) -> None:
+    def dock(self, gui, width: int = 620) -> None:
         main = gui.main_panel
         main.dock_right()
         main.set_width(width)

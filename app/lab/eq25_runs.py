@@ -19,12 +19,12 @@ defaults differ (the paper's "Paper preset (§4)").
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
 import solvers
+from app.sweep.eq25 import PAPER_S4, PAPER_S5, paper_s4  # noqa: F401 - §4's preset (one home), re-exported
 from robots.control import ExperimentConfig
 
 from .history import History
@@ -32,20 +32,8 @@ from .history import History
 # The fields a §4 run reads (the rest of ExperimentConfig is the robot's).
 EQ25_FIELDS = ("model", "activation", "model_args", "duration", "dt", "integrator", "alpha", "t_c", "gamma", "zeta",
                "euler_clamp", "noise", "noise_amplitude", "seed")
-# §4: "γ = 2, t_c = 1 s, ... forward Euler with Δt = 1e-3 s", T = 10 s; of its three noises the
-# middle one, δ = 0.2 cos t, is the start (choice: the panel runs one noise at a time; none and
-# white 0.5 are one dropdown away). γ = 2 and α = 0.5 are ExperimentConfig's defaults already.
-PAPER_S4: dict = {"t_c": 1.0, "dt": 1e-3, "duration": 10.0, "noise": "cos", "noise_amplitude": 0.2,
-                  "gamma": 2.0, "alpha": 0.5, "zeta": None}
-# §5's values of the same fields (ExperimentConfig's defaults): what the robot page starts from.
-PAPER_S5: dict = {k: ExperimentConfig.__dataclass_fields__[k].default for k in PAPER_S4}
 EARLY_STEPS = 50  # every step is a sample for the first steps
 SAMPLES_PER_SECOND = 200  # then a sample every 1/200 s of simulated time (every 5th step at Δt = 1e-3)
-
-
-def paper_s4(config: ExperimentConfig, keep: tuple[str, ...] = ()) -> ExperimentConfig:
-    """``config`` with §4's values (PAPER_S4) for the fields not in ``keep``, and problem = eq25."""
-    return dataclasses.replace(config, problem="eq25", **{k: v for k, v in PAPER_S4.items() if k not in keep})
 
 
 class Eq25Run:

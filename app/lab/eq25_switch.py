@@ -22,23 +22,10 @@ import dataclasses
 import logging
 
 import solvers
+from app.sweep.eq25 import PAPER_S4, PAPER_S5, flag_given, start_config  # noqa: F401 - start_config re-exported
 from robots.control import ExperimentConfig
 
-from .eq25_runs import PAPER_S4, PAPER_S5
-
 log = logging.getLogger(__name__)
-
-
-def flag_given(argv: list[str], name: str) -> bool:
-    """``--t-c`` / ``--t_c`` (or ``--t-c=…``) among argv."""
-    forms = {"--" + name, "--" + name.replace("_", "-")}
-    return any(a in forms or a.split("=", 1)[0] in forms for a in argv)
-
-
-def start_config(config: ExperimentConfig, argv: list[str]) -> ExperimentConfig:
-    """The eq. (25) page's start: §4's values for the fields not given on the command line."""
-    return dataclasses.replace(config, problem="eq25",
-                               **{k: v for k, v in PAPER_S4.items() if not flag_given(argv, k)})
 
 
 def start_models(config: ExperimentConfig, also: list[str], argv: list[str]) -> list[str]:

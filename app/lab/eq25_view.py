@@ -35,6 +35,7 @@ from .runs import noise_bound
 from .session import SPEEDS
 
 PROBLEM_OPTIONS = {"robot": "robot (§5)", "eq25": "eq. (25) (§4)"}  # the Problem dropdown: value → text
+PLOT_POINTS = 400  # per series and chart (decimated history rows)
 HEADER = "**TVQP lab** · the paper's eq. (25): the §4 numerical example, live (no robot)"
 
 
@@ -59,19 +60,22 @@ class Eq25Lab:
 
     def __init__(self, server: viser.ViserServer, config: ExperimentConfig | None = None,
                  models: list[str] | None = None, *, speed: str = "1×", loop: bool = True, playing: bool = True,
-                 push_hz: float = 30.0, plot_hz: float = 10.0, debounce: float = 0.25, history_capacity: int = 20000,
+                 push_hz: float = 30.0, plot_hz: float = 4.0, label_hz: float = 8.0, debounce: float = 0.25,
+                 history_capacity: int = 20000,
                  clock=time.monotonic, montecarlo=None):
         self.server = server
         self.base_config = config if config is not None else ExperimentConfig(problem="eq25", **PAPER_S4)
         models = list(models or [self.base_config.model])
-        self.push_hz, self.plot_hz = float(push_hz), float(plot_hz)
+        # the loop runs at push_hz (commands, the switch); the readouts go out at label_hz and the charts
+        # at plot_hz (choice: a browser with software WebGL keeps up; the robot page: 10 Hz charts)
+        self.push_hz, self.plot_hz, self.label_hz = float(push_hz), float(plot_hz), float(label_hz)
         self.log = ErrorLog()
         self.specs = [s for s in C.control_specs() if s.name in EQ25_FIELDS]
         self.switch_to: str | None = None  # "robot" once the Problem dropdown asks for the robot page
         self.pushes = 0
         self._pushed_version = -1
         self._settings_seen = -1
-        self._last_plot = -np.inf
+        self._last_plot = self._last_label = -np.inf
         self._errors_seen = 0
         self._build_gui(self.base_config, models, speed, loop, montecarlo)
         self.plots = Eq25Plots(server)
@@ -177,12 +181,15 @@ class Eq25Lab:
         fresh = s.settings_id != self._settings_seen
         if not (force or fresh or s.version != self._pushed_version or self.log.count != self._errors_seen):
             return
+        if not (force or fresh or now - self._last_label >= 1.0 / self.label_hz):
+            return
+        self._last_label = now
         self._pushed_version, self._settings_seen = s.version, s.settings_id
         with self.server.atomic():
             if force or fresh or now - self._last_plot >= 1.0 / self.plot_hz:
                 self._last_plot = now
                 with s.lock:
-                    view = s.runs.history.view(600)
+                    view = s.runs.history.view(PLOT_POINTS)
                     models, t_c = list(s.runs.models), s.config.t_c
                 self.plots.update(view, [display_name(m) for m in models],
                                   ["#{:02x}{:02x}{:02x}".format(*model_color(m)) for m in models], t_c)

@@ -11,13 +11,44 @@ against the exact x*(t) (daqp, solved once per grid in each worker process). Row
   steps, wall_time_s, steps_per_second
 
 Status: ``done``, or ``diverged`` / ``singular`` (solvers.SolverError) with its message.
+
+§4's setting (:data:`PAPER_S4`, the one home of the preset the lab's eq. (25) page, its "Paper
+preset (§4)" button and ``python -m app [--headless] --problem eq25`` start from): the fields whose
+§5 defaults (ExperimentConfig's) differ from §4's.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
+
+from robots.control import ExperimentConfig
+
+# §4: "γ = 2, t_c = 1 s, ... forward Euler with Δt = 1e-3 s", T = 10 s; of its three noises the
+# middle one, δ = 0.2 cos t, is the start (choice: the panel runs one noise at a time; none and
+# white 0.5 are one dropdown away). γ = 2 and α = 0.5 are ExperimentConfig's defaults already.
+PAPER_S4: dict = {"t_c": 1.0, "dt": 1e-3, "duration": 10.0, "noise": "cos", "noise_amplitude": 0.2,
+                  "gamma": 2.0, "alpha": 0.5, "zeta": None}
+# §5's values of the same fields (ExperimentConfig's defaults): what the robot page starts from.
+PAPER_S5: dict = {k: ExperimentConfig.__dataclass_fields__[k].default for k in PAPER_S4}
+
+
+def paper_s4(config: ExperimentConfig, keep: tuple[str, ...] = ()) -> ExperimentConfig:
+    """``config`` with §4's values (PAPER_S4) for the fields not in ``keep``, and problem = eq25."""
+    return dataclasses.replace(config, problem="eq25", **{k: v for k, v in PAPER_S4.items() if k not in keep})
+
+
+def flag_given(argv: list[str], name: str) -> bool:
+    """``--t-c`` / ``--t_c`` (or ``--t-c=…``) among argv."""
+    forms = {"--" + name, "--" + name.replace("_", "-")}
+    return any(a in forms or a.split("=", 1)[0] in forms for a in argv)
+
+
+def start_config(config: ExperimentConfig, argv: list[str]) -> ExperimentConfig:
+    """``--problem eq25`` on a command line: §4's values (PAPER_S4) for the fields not given as flags."""
+    return paper_s4(config, keep=tuple(k for k in PAPER_S4 if flag_given(argv, k)))
 
 _XSTAR: dict[tuple[float, float], np.ndarray] = {}  # (dt, T) → x*(t_k), per worker process
 _XSTAR_KEPT = 4

@@ -1,0 +1,142 @@
+"""Issue 22 parts 3–4 in Debian's Chromium (Playwright): the eq. (25) page with two networks advancing,
+and a 3-seed Monte-Carlo from its button to the box plot. Saves the README's screenshots to
+$LAB_SCREENSHOT_DIR (default: pytest's tmp dir): screenshot-eq25.png, screenshot-montecarlo.png.
+
+Skips (with the reason) when Chromium or Playwright is missing, except under CI=true.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.test_lab_browser import CHROMIUM, CHROMIUM_ARGS, _require, wait_for
+
+MODELS = ["sptc-an-foznn", "sptc-nt-znn"]
+
+
+def _input(page, handle):
+    return page.locator(f"input[id='{handle._impl.uuid}']")
+
+
+@pytest.fixture()
+def eq25_server(tmp_path):
+    import viser
+
+    from app.lab.eq25_runs import paper_s4
+    from app.lab.eq25_view import Eq25Lab
+    from app.lab.montecarlo import MonteCarlo
+    from app.lab.server import LabLoop
+    from robots.control import ExperimentConfig
+    from tests.conftest import free_port
+
+    port = free_port()
+    server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+    # §4's third noise, δ = 0.5 n̄(t): random, so the seeds of the Monte-Carlo differ
+    cfg = dataclasses.replace(paper_s4(ExperimentConfig()), noise="white", noise_amplitude=0.5)
+    # started paused (as tests/test_lab_browser.py): with software WebGL a page whose charts update renders
+    # a few frames per second, and Playwright's screenshots wait for frames; the test plays it from the page
+    lab = Eq25Lab(server, cfg, MODELS, montecarlo=MonteCarlo(root=tmp_path / "mc", workers=1), playing=False)
+    loop = LabLoop(lab)
+    loop.start()
+    try:
+        yield lab, f"http://127.0.0.1:{port}"
+    finally:
+        lab.montecarlo.mc.cancel()
+        lab.montecarlo.mc.wait(60)
+        loop.stop()
+        loop.join(5.0)
+        server.stop()
+
+
+@pytest.mark.browser
+@pytest.mark.slow
+def test_eq25_page_and_montecarlo_in_chromium(eq25_server, tmp_path):
+    _require(Path(CHROMIUM).exists(), f"Chromium not found at {CHROMIUM}")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _require(False, "playwright (python) is not installed")
+    import numpy as np
+
+    from app.lab.readouts import display_name
+
+    lab, url = eq25_server
+    out_dir = Path(os.environ.get("LAB_SCREENSHOT_DIR", tmp_path))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1500, "height": 950})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(url)
+            # the header names eq. (25); the status line names the run and both networks
+            page.get_by_text("the paper's eq. (25)", exact=False).first.wait_for(timeout=60_000)
+            page.get_by_text("models: sptc-an-foznn, sptc-nt-znn", exact=False).first.wait_for(timeout=60_000)
+            for m in MODELS:
+                wait_for(lambda m=m: page.locator("td").filter(has_text=display_name(m)).count() >= 1, 30,
+                         f"{display_name(m)} in the runs table")
+            assert page.get_by_text("Problem", exact=True).count() >= 1  # the robot / eq. (25) switch
+
+            # two networks advancing (Play from the page): both runs step in lock-step, the page's sim time moves
+            runs = lab.session.runs
+            shown0 = _input(page, lab.tx_time).input_value()
+            page.get_by_role("button", name="Play", exact=True).click()
+            wait_for(lambda: runs.k > 200, 120, "the runs to take 200 steps")
+            k0 = [r.stepper.k for r in runs.runs]
+            time.sleep(2.0)
+            k1 = [r.stepper.k for r in runs.runs]
+            assert all(b > a for a, b in zip(k0, k1, strict=True)) and k1[0] == k1[1]
+            assert all(r.status == "running" for r in runs.runs)
+            wait_for(lambda: _input(page, lab.tx_time).input_value(timeout=60_000) != shown0, 60,
+                     "the page's sim time to move on", 1.0)
+            v = runs.history.view()
+            assert np.isfinite(v["q"]).all() and np.isfinite(v["residual"]).all()  # both networks, x and ‖ε‖
+            assert np.isfinite(v["w"][:, :2]).all()  # x*(t) from daqp
+            wait_for(lambda: lab.session.sim_time > 4.0, 60, "t > 4 s (past t_c = 1 s) for the screenshot")
+            page.get_by_role("button", name="Pause", exact=True).click(timeout=60_000)
+            wait_for(lambda: not lab.session.playing, 30, "the pause")
+            page.get_by_text("(paused)", exact=False).first.wait_for(timeout=60_000)
+            time.sleep(2.0)
+            page.screenshot(path=str(out_dir / "screenshot-eq25.png"), timeout=120_000)
+
+            # a 3-seed Monte-Carlo from the button to its box plot
+            n_input = _input(page, lab.montecarlo.n)
+            n_input.scroll_into_view_if_needed()
+            n_input.fill("3")
+            n_input.press("Enter")
+            wait_for(lambda: int(lab.montecarlo.n.value) == 3, 20, "N = 3 to reach the server")
+            page.get_by_role("button", name="Run N seeds").click()
+            mc = lab.montecarlo.mc
+            wait_for(lambda: mc.status in ("starting", "running"), 20, "the Monte-Carlo to start")
+            lab.session.post("play")  # the live runs go on beside the sweep
+            wait_for(lambda: mc.done >= 1 or not mc.running, 600, "the first Monte-Carlo run", 1.0)
+            k0 = runs.k
+            time.sleep(2.0)
+            assert runs.k > k0 or not runs.active  # the live runs go on meanwhile
+            wait_for(lambda: mc.status in ("done", "error", "cancelled"), 600, "the Monte-Carlo to end", 1.0)
+            lab.session.post("pause")
+            assert mc.status == "done", mc.message
+            res = mc.result
+            assert sorted(res.values) == sorted(MODELS)
+            for m in MODELS:
+                errs = res.values[m]["max_error_after_tc"]
+                assert len(errs) == 3 and len(set(errs)) == 3  # three seeds, three different runs (white noise)
+            img = page.locator("img").last
+            img.wait_for(timeout=60_000)
+            img.scroll_into_view_if_needed()
+            page.get_by_text("median ‖ε‖ after t_c", exact=False).first.wait_for(timeout=30_000)
+            assert not page.get_by_role("button", name="Download the sweep folder (zip)").is_disabled()
+            with page.expect_download(timeout=60_000) as dl:
+                page.get_by_role("button", name="Download the sweep folder (zip)").click()
+            assert dl.value.suggested_filename.endswith(".zip")
+            time.sleep(1.0)
+            page.screenshot(path=str(out_dir / "screenshot-montecarlo.png"))
+            assert not errors, errors
+        finally:
+            browser.close()
