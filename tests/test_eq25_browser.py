@@ -85,7 +85,11 @@ def test_eq25_page_and_montecarlo_in_chromium(eq25_server, tmp_path):
 
             # two networks advancing (Play from the page): both runs step in lock-step, the page's sim time moves
             runs = lab.session.runs
-            shown0 = _input(page, lab.tx_time).input_value()
+            def cells(m: str) -> list[str]:  # the runs table's row of network m in the page
+                row = page.locator("tr").filter(has=page.locator("td", has_text=display_name(m))).first
+                return row.locator("td").all_inner_texts()
+
+            shown0 = {m: cells(m) for m in MODELS}
             page.get_by_role("button", name="Play", exact=True).click()
             wait_for(lambda: runs.k > 200, 120, "the runs to take 200 steps")
             k0 = [r.stepper.k for r in runs.runs]
@@ -93,15 +97,15 @@ def test_eq25_page_and_montecarlo_in_chromium(eq25_server, tmp_path):
             k1 = [r.stepper.k for r in runs.runs]
             assert all(b > a for a, b in zip(k0, k1, strict=True)) and k1[0] == k1[1]
             assert all(r.status == "running" for r in runs.runs)
-            wait_for(lambda: _input(page, lab.tx_time).input_value(timeout=60_000) != shown0, 60,
-                     "the page's sim time to move on", 1.0)
+            for m in MODELS:  # each network's ‖ε‖ and error cells change in the page
+                wait_for(lambda m=m: cells(m)[2:4] != shown0[m][2:4], 90, f"{m}'s row to change in the page", 1.0)
             v = runs.history.view()
             assert np.isfinite(v["q"]).all() and np.isfinite(v["residual"]).all()  # both networks, x and ‖ε‖
             assert np.isfinite(v["w"][:, :2]).all()  # x*(t) from daqp
             wait_for(lambda: lab.session.sim_time > 4.0, 60, "t > 4 s (past t_c = 1 s) for the screenshot")
-            page.get_by_role("button", name="Pause", exact=True).click(timeout=60_000)
+            lab.session.post("pause")  # (from here: a playing page with software WebGL answers slowly)
             wait_for(lambda: not lab.session.playing, 30, "the pause")
-            page.get_by_text("(paused)", exact=False).first.wait_for(timeout=60_000)
+            page.get_by_role("button", name="Play", exact=True).wait_for(timeout=90_000)  # the page is paused
             time.sleep(2.0)
             page.screenshot(path=str(out_dir / "screenshot-eq25.png"), timeout=120_000)
 
@@ -116,9 +120,9 @@ def test_eq25_page_and_montecarlo_in_chromium(eq25_server, tmp_path):
             wait_for(lambda: mc.status in ("starting", "running"), 20, "the Monte-Carlo to start")
             lab.session.post("play")  # the live runs go on beside the sweep
             wait_for(lambda: mc.done >= 1 or not mc.running, 600, "the first Monte-Carlo run", 1.0)
-            k0 = runs.k
+            steps0 = lab.session.total_steps
             time.sleep(2.0)
-            assert runs.k > k0 or not runs.active  # the live runs go on meanwhile
+            assert lab.session.total_steps > steps0  # the live runs go on meanwhile
             wait_for(lambda: mc.status in ("done", "error", "cancelled"), 600, "the Monte-Carlo to end", 1.0)
             lab.session.post("pause")
             assert mc.status == "done", mc.message
