@@ -17,6 +17,7 @@ import pytest
 from tests.test_lab_browser import CHROMIUM, CHROMIUM_ARGS, _require, wait_for
 
 MODELS = ["sptc-an-foznn", "sptc-nt-znn"]
+PANEL = {"x": 870, "y": 0, "width": 630, "height": 950}  # the docked panel (the page shows no robot)
 
 
 def _input(page, handle):
@@ -40,7 +41,9 @@ def eq25_server(tmp_path):
     cfg = dataclasses.replace(paper_s4(ExperimentConfig()), noise="white", noise_amplitude=0.5)
     # started paused (as tests/test_lab_browser.py): with software WebGL a page whose charts update renders
     # a few frames per second, and Playwright's screenshots wait for frames; the test plays it from the page
-    lab = Eq25Lab(server, cfg, MODELS, montecarlo=MonteCarlo(root=tmp_path / "mc", workers=1), playing=False)
+    # and its charts at 1 Hz, readouts at 2 Hz (the page's defaults: 4 and 8 Hz), at 4× (t > t_c sooner)
+    lab = Eq25Lab(server, cfg, MODELS, montecarlo=MonteCarlo(root=tmp_path / "mc", workers=1), playing=False,
+                  plot_hz=1.0, label_hz=2.0, speed="4×")
     loop = LabLoop(lab)
     loop.start()
     try:
@@ -107,7 +110,7 @@ def test_eq25_page_and_montecarlo_in_chromium(eq25_server, tmp_path):
             wait_for(lambda: not lab.session.playing, 30, "the pause")
             page.get_by_role("button", name="Play", exact=True).wait_for(timeout=90_000)  # the page is paused
             time.sleep(2.0)
-            page.screenshot(path=str(out_dir / "screenshot-eq25.png"), timeout=120_000)
+            page.screenshot(path=str(out_dir / "screenshot-eq25.png"), timeout=120_000, clip=PANEL)
 
             # a 3-seed Monte-Carlo from the button to its box plot
             n_input = _input(page, lab.montecarlo.n)
@@ -136,11 +139,25 @@ def test_eq25_page_and_montecarlo_in_chromium(eq25_server, tmp_path):
             img.scroll_into_view_if_needed()
             page.get_by_text("median ‖ε‖ after t_c", exact=False).first.wait_for(timeout=30_000)
             assert not page.get_by_role("button", name="Download the sweep folder (zip)").is_disabled()
-            with page.expect_download(timeout=60_000) as dl:
-                page.get_by_role("button", name="Download the sweep folder (zip)").click()
-            assert dl.value.suggested_filename.endswith(".zip")
+            sent: list = []  # the zip the click sends to this browser (viser's send_file_download)
+            original = lab.montecarlo.download
+
+            def download(client) -> None:
+                name, blob = lab.montecarlo.mc.zip_bytes()
+                sent.append((client.client_id if client is not None else None, name, len(blob)))
+                original(client)
+
+            lab.montecarlo.download = download
+            page.get_by_role("button", name="Download the sweep folder (zip)").click()
+            wait_for(lambda: sent, 60, "the click on the zip download")
+            assert sent[0][0] is not None and sent[0][1].endswith(".zip") and sent[0][2] > 1000
+            assert not lab.log.count, lab.log.summaries(3)
             time.sleep(1.0)
-            page.screenshot(path=str(out_dir / "screenshot-montecarlo.png"))
+            page.set_viewport_size({"width": 1500, "height": 1500})  # room for the folder in the panel
+            time.sleep(2.0)
+            img.scroll_into_view_if_needed()
+            page.screenshot(path=str(out_dir / "screenshot-montecarlo.png"), timeout=120_000,
+                            clip={**PANEL, "height": 1500})
             assert not errors, errors
         finally:
             browser.close()

@@ -119,7 +119,7 @@ class Eq25Lab:
             self.tx_rate = gui.add_text("Solver steps/s", "0", disabled=True)
             self.tx_rtf = gui.add_text("Real-time factor", "0", disabled=True)
             self.md_runs = gui.add_markdown("")
-        self.montecarlo = MonteCarloPanel(gui, self._settings, guard, montecarlo, self._show_error)
+        self.montecarlo = MonteCarloPanel(gui, self._settings, guard, montecarlo, self._show_error, expand=True)
         with gui.add_folder("Log", expand_by_default=False):
             self.md_log = gui.add_markdown("no errors")
         for cb in self.cb_models.values():
