@@ -19,17 +19,17 @@ from dataclasses import asdict, dataclass, field, fields, replace
 import solvers
 from solvers import INTEGRATORS, MODELS, NOISE_KINDS, ModelParams
 
-from .kinematic_qp import LIMIT_CENTERS, TASKS
+from .kinematic_qp import LIMIT_CENTERS, TASKS, TRACKS
 from .obstacles import check_base_clear, parse_obstacles
 from .paths import PATHS
 from .specs import ROBOTS, SPECS
 
 JOINT_LIMIT_PRESETS = ("robot", "paper")
-TRACKS = ("position", "pose")  # the end-effector task (robots.tasks; pose: ours)
 PLANTS = ("kinematic", "mujoco")  # what the command drives (robots.plant; mujoco: ours)
 # fields of ours that to_dict leaves out while they hold their default (a sweep row's config hash from
 # before they existed is unchanged)
-_OMIT_AT_DEFAULT = {"track": "position", "obstacles": None, "safety_distance": 0.02, "plant": "kinematic"}
+_OMIT_AT_DEFAULT = {"track": "position", "obstacles": None, "safety_distance": 0.02, "plant": "kinematic",
+                    "obstacle_gain": 5.0, "accel_max": None}
 
 
 def is_waypoint_file(path) -> bool:
@@ -183,6 +183,11 @@ class ExperimentConfig:
                                ours=True, group="Beyond the paper")
     safety_distance: float = _f(0.02, "d_s [m] kept between the arm's collision geometry and every obstacle "
                                 "(ours; the velocity damper ḋ ≥ −ξ(d − d_s))", ours=True, group="Beyond the paper")
+    obstacle_gain: float = _f(5.0, "ξ [1/s] of the obstacles' velocity damper ḋ ≥ −ξ(d − d_s) (ours; "
+                              "Faverjon–Tournassoud; larger lets the arm approach faster)", ours=True,
+                              group="Beyond the paper")
+    accel_max: float | None = _f(None, "joint-acceleration bound |q̇_k − q̇_(k−1)| ≤ accel_max·dt [rad/s²] "
+                                 "(ours; none = off, the paper)", ours=True, group="Beyond the paper")
     plant: str = _f("kinematic", "the plant the command drives: kinematic = q ← q + dt·u (the paper's loop); "
                     "mujoco = a simulated arm with joint servos, gravity and contacts (ours)", PLANTS, ours=True,
                     ours_choices=("mujoco",), group="Beyond the paper")
@@ -262,10 +267,12 @@ class ExperimentConfig:
             if v is not None and not isinstance(v, str):
                 raise ValueError(f"{name} must be text (comma-separated where it is a list) or None, got {v!r}")
         check_base_clear(parse_obstacles(self.obstacles))  # malformed, NaN/inf, r ≤ 0, base inside: ValueError
-        if self.track != "position":  # UNBUILT-TRACK (the tasks work removes this line)
-            raise ValueError(f"track {self.track!r} is not built yet; valid: position")
-        if self.obstacles:  # UNBUILT-OBSTACLES (the tasks work removes this line)
-            raise ValueError("obstacles are parsed but not yet part of the TVQP; leave obstacles empty")
+        g = self.obstacle_gain
+        if isinstance(g, bool) or not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
+            raise ValueError(f"obstacle_gain ξ must be a finite number > 0 [1/s], got {g!r}")
+        a = self.accel_max
+        if a is not None and (isinstance(a, bool) or not (isinstance(a, (int, float)) and math.isfinite(a) and a > 0)):
+            raise ValueError(f"accel_max must be a finite number > 0 [rad/s²] or none (off), got {a!r}")
         if self.plant != "kinematic":  # UNBUILT-PLANT (the physics work removes this line)
             raise ValueError(f"plant {self.plant!r} is not built yet; valid: kinematic")
         sd = self.safety_distance

@@ -47,6 +47,8 @@ from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, E
 from .fused_loop import SELF_CHECK_TOL, FusedLoop, self_check, supported
 from .kinematic_qp import KinematicQP
 from .loading import arm_key, load_arm
+from .obstacles import parse_obstacles
+from .tasks.obstacles import arm_capsules_for, check_path_clear
 from .paths import Path, make_path
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
@@ -88,7 +90,7 @@ class Experiment:
     ``KinematicQP.update`` and ``Stepper.step`` (tests check both give the same trajectory).
     """
 
-    def __init__(self, config: ExperimentConfig | None = None, robot=None, *, fused: bool = True):
+    def __init__(self, config: ExperimentConfig | None = None, robot=None, *, fused: bool = True, tasks=()):
         self.config = cfg = (config if config is not None else ExperimentConfig()).validate()
         if robot is None:
             robot = load_arm(cfg)
@@ -120,9 +122,18 @@ class Experiment:
             self.path = make_path(cfg.path, self.p0, self.period, cfg.heart_scale, scale=cfg.path_scale,
                                   offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
         qdot_max = velocity_bounds(cfg, robot)
+        self.spheres = parse_obstacles(cfg.obstacles)
+        self.capsules = arm_capsules_for(robot) if self.spheres else ()
+        if self.spheres:
+            self.warnings.extend(check_path_clear(self.path, self.spheres, cfg))
         self.kqp = KinematicQP(robot.model, robot.ee_frame_id, self.path, self.q0, self.q_lower, self.q_upper,
                                qdot_max, cfg.iota, cfg.kappa1, cfg.kappa2, cfg.kp, cfg.limit_center,
-                               cfg.task, cfg.task_weight, self.data, extra=F.loop_size(n))
+                               cfg.task, cfg.task_weight, self.data, extra=F.loop_size(n), track=cfg.track,
+                               capsules=self.capsules, spheres=self.spheres, obstacle_gain=cfg.obstacle_gain,
+                               safety_distance=cfg.safety_distance, accel_max=cfg.accel_max, dt=cfg.dt,
+                               user_tasks=tuple(tasks))
+        if cfg.track == "pose":
+            self.kqp.hold_orientation(self.q0_config)
         sig0 = float(np.linalg.svd(self.kqp.jacobian(self.q0_config), compute_uv=False)[-1])
         if cfg.task == "hard" and sig0 < SINGULAR_START:
             raise ValueError(f"q0: the start pose is singular: σ_min(J(q0)) = {sig0:.3g} m/rad < "
@@ -145,6 +156,7 @@ class Experiment:
         self.q_config = self.q if robot.nq == n else self.q0_config.copy()
         blk["lo"][:], blk["hi"][:] = self.q_lower, self.q_upper
         self.q_lower, self.q_upper = blk["lo"], blk["hi"]  # views: one copy
+        self.kqp.u_prev = blk["u"]  # the acceleration limit's u_{k−1} (robots.tasks.acceleration)
         self._loop_blocks = blk
         integ = self.stepper.integrator
         ls[F.L_TAB:F.L_TAB + integ.packed().size] = integ.packed()
@@ -156,7 +168,7 @@ class Experiment:
         # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
         self._rec: np.ndarray | None = None
         # the fused step assumes nq = nv: an arm with continuous joints takes the reference path
-        fusable = fused and supported(self.stepper) and robot.nq == n
+        fusable = fused and supported(self.stepper) and robot.nq == n and not tasks  # user tasks: Python rows
         self._fused = FusedLoop(self.kqp, self.stepper) if fusable else None
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:

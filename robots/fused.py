@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import carray, njit
 
 from solvers import kernel as _k
 from solvers.daqp_direct import parts as daqp_parts
@@ -48,8 +48,11 @@ from solvers.exact import pack_daqp
 from solvers.integrators import MAX_HISTORY, MAX_STAGES
 
 from .guard import apply_command
-from .kinematic_qp import K_IOTA, K_KP, K_N, K_NX, K_PATH, K_SIGMA, SEG, _assemble, seg
+from .kinematic_qp import _assemble
 from .paths import path_eval
+from .pointers import f64
+from .tasks.compiled import task_rows
+from .workspace import K_IOTA, K_KP, K_M, K_N, K_NCAP, K_NOBS, K_NX, K_P, K_PATH, K_SIGMA, SEG, seg
 
 # loop-state slots: the configuration, then the readouts, then w, p at stage 0, then the blocks of
 # :func:`loop_blocks` (q, q_prev, u, q⁻, q⁺, the stage q, the stage commands, Δq history, d at stage 0)
@@ -67,6 +70,7 @@ S_W, S_WD, S_WDD, S_P, S_J, S_DJ = SEG["w"], SEG["wd"], SEG["wdd"], SEG["p"], SE
 S_H, S_RHO, S_A, S_B, S_C, S_D = SEG["H"], SEG["rho"], SEG["A"], SEG["b"], SEG["C"], SEG["d"]
 S_DH, S_DRHO, S_DA, S_DB, S_DC, S_DD = SEG["dH"], SEG["drho"], SEG["dA"], SEG["db"], SEG["dC"], SEG["dd"]
 S_LOOP = SEG["extra"]
+S_JD = SEG["jd"]
 
 
 _BLOCKS = (("q", 1), ("q_prev", 1), ("u", 1), ("lo", 1), ("hi", 1), ("qs", 1), ("xs", MAX_STAGES),
@@ -107,7 +111,26 @@ def record_columns(n: int) -> int:
 
 
 @njit(cache=True, nogil=True)
-def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov):
+def gather(kws, jp):
+    """The capsules' joint data (segment ``jd``: R row-major, o, v, ω) from Pinocchio's Data, read in
+    place through ``jp`` (3 addresses per capsule: oMi[j].rotation (column-major), .translation, ov[j])."""
+    ncap = int(kws[K_NCAP])
+    jd = seg(kws, S_JD)
+    for k in range(ncap):
+        Rm = carray(f64(jp[3 * k]), (9,))
+        o = carray(f64(jp[3 * k + 1]), (3,))
+        v = carray(f64(jp[3 * k + 2]), (6,))
+        b = 18 * k
+        for i in range(3):
+            for j in range(3):
+                jd[b + 3 * i + j] = Rm[i + 3 * j]
+            jd[b + 9 + i] = o[i]
+        for i in range(6):
+            jd[b + 12 + i] = v[i]
+
+
+@njit(cache=True, nogil=True)
+def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov, jp):
     """The eq. (26)–(27) snapshot at (q, x, t) into the workspace ``kws``; returns σ_min(J).
 
     Jw, dJw: Pinocchio's ``data.J``, ``data.dJ`` (6 × nv, world frame); R, tp, ov: the rotation,
@@ -141,14 +164,18 @@ def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov):
         dJ[2, c] = dJw[2, c] - (p[0] * e1 - p[1] * e0) - (pd0 * a1 - pd1 * a0)
     w, wd, wdd = seg(kws, S_W), seg(kws, S_WD), seg(kws, S_WDD)
     path_eval(int(kws[K_PATH]), seg(kws, S_PATH), t, w, wd, wdd)
-    nx = int(kws[K_NX])
+    nx, m = int(kws[K_NX]), int(kws[K_M])
     lam = _assemble(q, x, seg(kws, S_Q0), kws[K_IOTA], J, dJ, p, w, wd, wdd, kws[K_KP], seg(kws, S_VMIN),
                     seg(kws, S_VMAX), seg(kws, S_XI1), seg(kws, S_XI2), seg(kws, S_XI3), seg(kws, S_XI4),
-                    seg(kws, S_RHO), seg(kws, S_DRHO), seg(kws, S_A).reshape((3, nx)),
-                    seg(kws, S_DA).reshape((3, nx)), seg(kws, S_B), seg(kws, S_DB), seg(kws, S_D),
+                    seg(kws, S_RHO), seg(kws, S_DRHO), seg(kws, S_A).reshape((m, nx)),
+                    seg(kws, S_DA).reshape((m, nx)), seg(kws, S_B), seg(kws, S_DB), seg(kws, S_D),
                     seg(kws, S_DD))
     sig = math.sqrt(lam) if lam > 0.0 else 0.0
     kws[K_SIGMA] = sig
+    if m != 3 or int(kws[K_P]) != 2 * n:  # the tasks beyond eq. (26)–(27) (robots.tasks.compiled)
+        if kws[K_NCAP] * kws[K_NOBS] > 0.0:
+            gather(kws, jp)
+        task_rows(kws, x, t, Jw, dJw, R, _blk(seg(kws, S_LOOP), n, 2))
     return sig
 
 
@@ -214,7 +241,7 @@ def _record(kws, code, rec):
 
 
 @njit(cache=True, nogil=True)
-def pre_stage(kws, Jw, dJw, R, tp, ov, sws, s):
+def pre_stage(kws, Jw, dJw, R, tp, ov, jp, sws, s):
     """The snapshot of stage s of step k at (q_s, x_s, t_s), and (s = 0) the σ_min check. Returns (code, t_k).
 
     x_s is the network's stage state (its first nx entries); q_s = q_k at s = 0, else the stage q.
@@ -225,7 +252,7 @@ def pre_stage(kws, Jw, dJw, R, tp, ov, sws, s):
     o_y = int(sws[_k.W_O_Y])
     q = _blk(ls, n, 0) if s == 0 else _blk(ls, n, 5)
     ts = _k.stage_time(t, ls[L_TAB + s], ls[L_DT])
-    sig = snapshot(kws, q, sws[o_y:o_y + n], ts, Jw, dJw, R, tp, ov)
+    sig = snapshot(kws, q, sws[o_y:o_y + n], ts, Jw, dJw, R, tp, ov, jp)
     if s == 0:
         ls[L_SIGMA] = sig
         w, p = seg(kws, S_W), seg(kws, S_P)
@@ -305,28 +332,27 @@ def post_stage(kws, sws, s, status, res, rec):
 @njit(cache=True, nogil=True)
 def snapshot_arrays(kws):
     """The eq. (26)–(27) snapshot's twelve arrays, views of the KinematicQP workspace."""
-    n, nx = int(kws[K_N]), int(kws[K_NX])
-    p2 = 2 * n
-    return (seg(kws, S_H).reshape((nx, nx)), seg(kws, S_RHO), seg(kws, S_A).reshape((3, nx)), seg(kws, S_B),
+    nx, m, p2 = int(kws[K_NX]), int(kws[K_M]), int(kws[K_P])
+    return (seg(kws, S_H).reshape((nx, nx)), seg(kws, S_RHO), seg(kws, S_A).reshape((m, nx)), seg(kws, S_B),
             seg(kws, S_C).reshape((p2, nx)), seg(kws, S_D), seg(kws, S_DH).reshape((nx, nx)), seg(kws, S_DRHO),
-            seg(kws, S_DA).reshape((3, nx)), seg(kws, S_DB), seg(kws, S_DC).reshape((p2, nx)), seg(kws, S_DD))
+            seg(kws, S_DA).reshape((m, nx)), seg(kws, S_DB), seg(kws, S_DC).reshape((p2, nx)), seg(kws, S_DD))
 
 
 @njit(cache=True, nogil=True)
-def qp_step(kws, Jw, dJw, R, tp, ov, sws, qbuf, handle, rec):
+def qp_step(kws, Jw, dJw, R, tp, ov, jp, sws, qbuf, handle, rec):
     """One whole robot step of ``qp``: the snapshot, daqp's C solve (solvers.daqp_direct), y = y*, the rest.
 
     ``qbuf``, ``handle``: the stepper's QPSolver.direct (its buffer, bound to this H and ρ); ``rec``: the
     recording (fewer than 2 rows: none).
     """
     ls = seg(kws, S_LOOP)
-    code, t = pre_stage(kws, Jw, dJw, R, tp, ov, sws, 0)
+    code, t = pre_stage(kws, Jw, dJw, R, tp, ov, jp, sws, 0)
     if code != GO:
         return code
-    n, nx = int(kws[K_N]), int(kws[K_NX])
-    H, rho, A = seg(kws, S_H).reshape((nx, nx)), seg(kws, S_RHO), seg(kws, S_A).reshape((3, nx))
-    b, C, d = seg(kws, S_B), seg(kws, S_C).reshape((2 * n, nx)), seg(kws, S_D)
-    Ad, bu, bl, x, lam = daqp_parts(qbuf, nx, 3 + 2 * n)
+    n, nx, m, p2 = int(kws[K_N]), int(kws[K_NX]), int(kws[K_M]), int(kws[K_P])
+    H, rho, A = seg(kws, S_H).reshape((nx, nx)), seg(kws, S_RHO), seg(kws, S_A).reshape((m, nx))
+    b, C, d = seg(kws, S_B), seg(kws, S_C).reshape((p2, nx)), seg(kws, S_D)
+    Ad, bu, bl, x, lam = daqp_parts(qbuf, nx, m + p2)
     if not pack_daqp(H, rho, A, b, C, d, Ad, bu, bl):
         ls[L_MODEL_STATUS] = 0.0
         return STOP_MODEL

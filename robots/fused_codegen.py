@@ -29,8 +29,8 @@ from {stage_module} import stage as _stage
 @njit(cache=True, nogil=True)
 def robot_stage(table, row, rec, s):
     """Stage s of one robot step of {name} (robots.fused). Returns a STOP_* code, GO or NEXT_STAGE."""
-    kws, Jw, dJw, R, tp, ov, sws = _arrays(table)
-    code, t = _F.pre_stage(kws, Jw, dJw, R, tp, ov, sws, s)
+    kws, Jw, dJw, R, tp, ov, jp, sws = _arrays(table)
+    code, t = _F.pre_stage(kws, Jw, dJw, R, tp, ov, jp, sws, s)
     if code != _F.GO:
         return code
     noise = carray(_f64(table[T_NOISE]), (table[T_NOISE_ROWS], table[T_NOISE_COLS]))
@@ -45,6 +45,8 @@ def robot_module(net) -> types.ModuleType:
     stage_mod = codegen.kernel_module(net)
     src = TEMPLATE.format(name=net.name, stage_module=stage_mod.__name__)
     h = hashlib.sha1(src.encode())
-    for f in ("fused.py", "fused_loop.py", "kinematic_qp.py", "paths.py", "guard.py"):
+    for f in ("fused.py", "fused_loop.py", "kinematic_qp.py", "paths.py", "guard.py", "workspace.py", "pointers.py",
+              "tasks/compiled.py", "tasks/pose.py", "tasks/rotations.py", "tasks/obstacles.py",
+              "tasks/acceleration.py"):
         h.update((_HERE / f).read_bytes())
     return codegen.load_source(f"robot_{net.name}", src, h.hexdigest()[:16])

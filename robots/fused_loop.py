@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numba import carray, farray, njit, types
-from numba.extending import intrinsic
+from numba import carray, farray, njit
+
+from . import pointers
 
 from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_SINGULAR_POSE, loop_blocks, qp_step
 
@@ -23,49 +24,27 @@ from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_SINGULAR_POSE, loop_blo
 # KinematicQP, Stepper, noise, daqp buffers) or by its Pinocchio Data, none is ever reallocated
 # while the experiment lives, except the noise block, which FusedLoop.run re-checks.
 (T_KWS, T_KWS_SIZE, T_SWS, T_SWS_SIZE, T_J, T_DJ, T_R, T_TP, T_OV, T_NV, T_NOISE, T_NOISE_ROWS, T_NOISE_COLS,
- T_QBUF, T_QBUF_SIZE, T_HANDLE, T_HANDLE_SIZE, T_SIZE) = range(18)
+ T_QBUF, T_QBUF_SIZE, T_HANDLE, T_HANDLE_SIZE, T_JP, T_JP_SIZE, T_SIZE) = range(20)
 
 
-@intrinsic
-def _f64_pointer(typingctx, addr):
-    """A float64* from an address (int64)."""
-    sig = types.CPointer(types.float64)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
-
-    return sig, codegen
-
-
-@intrinsic
-def _i64_pointer(typingctx, addr):
-    """An int64* from an address (int64)."""
-    sig = types.CPointer(types.int64)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
-
-    return sig, codegen
-
-
-_f64: Any = _f64_pointer  # (typed Any: called from compiled code only, as _f64(address))
-_i64: Any = _i64_pointer
+_f64, _i64 = pointers.f64, pointers.i64  # (called from compiled code only, as _f64(address))
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _arrays(t):
-    """The arrays of the table t: (kws, Jw, dJw, R, tp, ov, sws)."""
+    """The arrays of the table t: (kws, Jw, dJw, R, tp, ov, jp, sws); jp: the capsules' joint addresses."""
     nv = t[T_NV]
     return (carray(_f64(t[T_KWS]), (t[T_KWS_SIZE],)), farray(_f64(t[T_J]), (6, nv)),
             farray(_f64(t[T_DJ]), (6, nv)), farray(_f64(t[T_R]), (3, 3)), carray(_f64(t[T_TP]), (3,)),
-            carray(_f64(t[T_OV]), (6,)), carray(_f64(t[T_SWS]), (t[T_SWS_SIZE],)))
+            carray(_f64(t[T_OV]), (6,)), carray(_i64(t[T_JP]), (t[T_JP_SIZE],)),
+            carray(_f64(t[T_SWS]), (t[T_SWS_SIZE],)))
 
 
 @njit(cache=True, nogil=True)
 def qp_step_t(t, rec):
     """:func:`robots.fused.qp_step` on the arrays of the address table ``t``."""
-    kws, Jw, dJw, R, tp, ov, sws = _arrays(t)
-    return qp_step(kws, Jw, dJw, R, tp, ov, sws, carray(_f64(t[T_QBUF]), (t[T_QBUF_SIZE],)),
+    kws, Jw, dJw, R, tp, ov, jp, sws = _arrays(t)
+    return qp_step(kws, Jw, dJw, R, tp, ov, jp, sws, carray(_f64(t[T_QBUF]), (t[T_QBUF_SIZE],)),
                    carray(_i64(t[T_HANDLE]), (t[T_HANDLE_SIZE],)), rec)
 
 
@@ -90,6 +69,7 @@ class FusedLoop:
         oMi = data.oMi[kqp.parent_joint]
         # Pinocchio's memory, read in place
         self._views = (data.J, data.dJ, oMi.rotation, oMi.translation, data.ov[kqp.parent_joint].vector)
+        self._jp = joint_addresses(kqp)
         self.table = self._table()
         self._no_rec = np.zeros((1, 1))  # "not recording" (robots.fused._record: fewer than 2 rows)
         if stepper._qp is None:
@@ -112,6 +92,7 @@ class FusedLoop:
             t[slot] = arr.ctypes.data
         t[T_KWS_SIZE], t[T_SWS_SIZE], t[T_NV] = kws.size, sws.size, Jw.shape[1]
         t[T_NOISE_ROWS], t[T_NOISE_COLS] = block.shape
+        t[T_JP], t[T_JP_SIZE] = self._jp[0].ctypes.data, self._jp[0].size
         qp = self.stepper._qp
         if qp is not None:
             t[T_QBUF], t[T_QBUF_SIZE] = qp.direct.buf.ctypes.data, qp.direct.buf.size
@@ -182,6 +163,24 @@ class FusedLoop:
         return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
 
 
+def joint_addresses(kqp) -> tuple[np.ndarray, list]:
+    """(addresses, the views they point at) of each capsule's joint in Pinocchio's Data: 3 per capsule
+    (oMi[j].rotation, oMi[j].translation, ov[j]); at least one entry (a valid array when there are none)."""
+    data, views = kqp.data, []
+    caps = kqp._v["caps"] if kqp.layout.pairs else np.zeros((0, 9))
+    addr = np.zeros(max(1, 3 * caps.shape[0]), dtype=np.int64)
+    for k in range(caps.shape[0]):
+        j = int(caps[k, 0])
+        M = data.oMi[j]
+        arrs = (M.rotation, M.translation, data.ov[j].vector)
+        if not (arrs[0].flags.f_contiguous and arrs[0].shape == (3, 3)):
+            raise ValueError("Pinocchio's data is not laid out as the fused step reads it")
+        for i, a in enumerate(arrs):
+            addr[3 * k + i] = a.ctypes.data
+        views.append(arrs)
+    return addr, views
+
+
 SELF_CHECK_TOL = 1e-12  # relative: the fused snapshot reads Pinocchio's Data in place (bit for bit expected)
 
 
@@ -196,7 +195,7 @@ def self_check(kqp, views, q, x) -> float:
     model, data, fid = kqp.model, kqp.data, kqp.frame_id
     pin.computeJointJacobiansTimeVariation(model, data, q, x)
     Jw, dJw, R, tp, ov = views
-    snapshot(kqp.ws, q, x, 0.0, Jw, dJw, R, tp, ov)
+    snapshot(kqp.ws, q, x, 0.0, Jw, dJw, R, tp, ov, joint_addresses(kqp)[0])
     n = kqp.n
     got = (seg(kqp.ws, S_P).copy(), seg(kqp.ws, S_J).reshape((3, n)).copy(), seg(kqp.ws, S_DJ).reshape((3, n)).copy())
     pin.updateFramePlacements(model, data)

@@ -63,8 +63,23 @@ from numba import njit
 from solvers import Snapshot
 
 from .paths import PRM_SIZE
+from .tasks import Layout
+from .tasks.compiled import any_task, task_rows
+from .tasks.obstacles import gather_joint_data, pack_capsules
+from .workspace import (K_ACC0, K_AMAXDT, K_DMIN, K_DS, K_GAIN, K_HEADER, K_IOTA, K_KP, K_M, K_N, K_NCAP,  # noqa: F401
+                        K_NOBS, K_NX, K_OBS0, K_P, K_PATH, K_POSE, K_SIGMA, K_THETA, SEG, SEGMENTS, seg,
+                        segment_sizes)
 
 LIMIT_CENTERS = ("paper", "midpoint")
+TRACKS = ("position", "pose")  # the end-effector task (robots.tasks.position / robots.tasks.pose, ours)
+
+
+def task_layout(n: int, track: str, capsules, spheres, accel_max, user_tasks=()) -> Layout:
+    """The rows of the chosen tasks (robots.tasks.Layout); ValueError for an unknown track."""
+    if track not in TRACKS:
+        raise ValueError(f"unknown track {track!r}; valid: {', '.join(TRACKS)}")
+    return Layout(n, pose=track == "pose", accel=accel_max is not None, pairs=len(capsules) * len(spheres),
+                  user_eq=sum(t.eq_rows for t in user_tasks), user_ineq=sum(t.ineq_rows for t in user_tasks))
 TASKS = ("hard", "soft")  # eq. (26) (the paper) / with the slack of the module docstring (ours)
 
 
@@ -166,26 +181,7 @@ def _assemble(q, x, q0, iota, J6, dJ6, p, w, wd, wdd, kp, vmin, vmax, xi1, xi2, 
     return tr + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
-# The KinematicQP workspace: one float64 vector holding everything the compiled robot step
-# (robots.fused) reads or writes, so that step takes one array instead of thirty. A header of
-# scalars, then the offset table of the segments below, then the segments themselves.
-(K_N, K_NX, K_IOTA, K_KP, K_PATH, K_SIGMA, K_HEADER) = range(7)
-SEGMENTS = ("q0", "vmin", "vmax", "xi1", "xi2", "xi3", "xi4", "support", "frame", "path", "w", "wd", "wdd",
-            "p", "J", "dJ", "H", "rho", "A", "b", "C", "d", "dH", "drho", "dA", "db", "dC", "dd", "extra")
-SEG = {name: i for i, name in enumerate(SEGMENTS)}
-
-
-def _segment_sizes(n: int, nx: int, extra: int = 0, path: int = PRM_SIZE) -> tuple[int, ...]:
-    sizes = {"extra": extra, "frame": 3, "path": path, "w": 3, "wd": 3, "wdd": 3, "p": 3, "J": 3 * n, "dJ": 3 * n,
-             "H": nx * nx, "rho": nx, "A": 3 * nx, "b": 3, "C": 2 * n * nx, "d": 2 * n, "dH": nx * nx,
-             "drho": nx, "dA": 3 * nx, "db": 3, "dC": 2 * n * nx, "dd": 2 * n}
-    return tuple(sizes.get(name, n) for name in SEGMENTS)
-
-
-@njit(cache=True, nogil=True, inline="always")
-def seg(ws, i):
-    """Segment i (an index of SEGMENTS) of a KinematicQP workspace, as a 1-D view."""
-    return ws[int(ws[K_HEADER + i]):int(ws[K_HEADER + i + 1])]
+# the workspace layout (K_*, SEGMENTS, seg) lives in robots.workspace; re-exported here
 
 class _Segment:
     """A KinematicQP attribute that is a view of its workspace: assigning copies into it."""
@@ -228,7 +224,9 @@ class KinematicQP:
     def __init__(self, model: pin.Model, ee_frame_id: int, path, q0, q_lower, q_upper,
                  qdot_max, iota: float, kappa1: float, kappa2: float, kp: float = 0.0,
                  limit_center: str = "paper", task: str = "hard", task_weight: float = 1e4,
-                 data: pin.Data | None = None, extra: int = 0):
+                 data: pin.Data | None = None, extra: int = 0, *, track: str = "position", capsules=(),
+                 spheres=(), obstacle_gain: float = 5.0, safety_distance: float = 0.02,
+                 accel_max: float | None = None, dt: float = 1e-3, user_tasks=()):
         n = model.nv
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
@@ -240,16 +238,22 @@ class KinematicQP:
         self.frame_id = int(ee_frame_id)
         self.path = path
         self.n = n
-        nx = n + 3 if task == "soft" else n  # decision variables: q̇, and the slack s of the soft task
+        lay = self.layout = task_layout(n, track, capsules, spheres, accel_max, user_tasks)
+        m, p = lay.m, lay.p
+        self.m = m
+        nx = n + m if task == "soft" else n  # decision variables: q̇, and the slack s of the soft task
         self.nx = nx
         prm = getattr(path, "prm", None)
-        sizes = _segment_sizes(n, nx, int(extra), PRM_SIZE if prm is None else max(PRM_SIZE, len(prm)))
+        sizes = segment_sizes(n, nx, m, p, int(extra), PRM_SIZE if prm is None else max(PRM_SIZE, len(prm)),
+                              len(capsules), len(spheres))
         offs = np.cumsum((K_HEADER + len(SEGMENTS) + 1, *sizes))
         ws = self.ws = np.zeros(int(offs[-1]))
         ws[K_HEADER:K_HEADER + len(SEGMENTS) + 1] = offs
         ws[K_N], ws[K_NX] = n, nx
-        shapes = {"H": (nx, nx), "A": (3, nx), "C": (2 * n, nx), "dH": (nx, nx), "dA": (3, nx),
-                  "dC": (2 * n, nx), "J": (3, n), "dJ": (3, n)}
+        ws[K_M], ws[K_P] = m, p
+        shapes = {"H": (nx, nx), "A": (m, nx), "C": (p, nx), "dH": (nx, nx), "dA": (m, nx),
+                  "dC": (p, nx), "J": (3, n), "dJ": (3, n), "caps": (len(capsules), 9),
+                  "jd": (len(capsules), 18), "obs": (len(spheres), 7), "frot": (3, 3), "Rd": (3, 3)}
         v = {name: ws[offs[i]:offs[i + 1]].reshape(shapes.get(name, (sizes[i],)))
              for i, name in enumerate(SEGMENTS)}
         self._v = v
@@ -286,14 +290,58 @@ class KinematicQP:
         v["H"][:] = np.eye(nx)
         v["H"][n:, n:] *= self.task_weight
         if task == "soft":
-            v["A"][:, n:] = -np.eye(3)  # the slack block (constant; _assemble fills A[:, :n])
-        v["C"][:, :n] = np.vstack([np.eye(n), -np.eye(n)])
+            v["A"][:, n:] = -np.eye(m)  # the slack block (constant; _assemble fills A[:, :n])
+        v["C"][:2 * n, :n] = np.vstack([np.eye(n), -np.eye(n)])
+        self.user_tasks = tuple(user_tasks)
+        self.u_prev = np.zeros(n)  # the last applied q̇ (the acceleration limit; Experiment binds its own)
+        self._setup_tasks(track, capsules, spheres, obstacle_gain, safety_distance, accel_max, dt, q0)
         self.snap = Snapshot(**{name: v[name] for name in ("H", "rho", "A", "b", "C", "d", "dH", "drho", "dA",
                                                              "db", "dC", "dd")})
         self.w, self.wd, self.wdd = v["w"], v["wd"], v["wdd"]
         self.p = v["p"]  # f(q): end-effector position of the last update
         self.extra = v["extra"]  # the caller's floats (the experiment's loop state, robots.fused)
         self._lwa = pin.LOCAL_WORLD_ALIGNED
+
+    def _setup_tasks(self, track, capsules, spheres, gain, ds, accel_max, dt, q0) -> None:
+        """The workspace's header and segments of the tasks beyond eq. (26)–(27) (robots.tasks)."""
+        ws, v, lay, n = self.ws, self._v, self.layout, self.n
+        if not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
+            raise ValueError(f"obstacle_gain ξ must be a finite number > 0 [1/s], got {gain!r}")
+        if not (isinstance(ds, (int, float)) and math.isfinite(ds) and ds >= 0):
+            raise ValueError(f"safety_distance must be a finite number ≥ 0 [m], got {ds!r}")
+        self.track = track
+        ws[K_POSE] = 1.0 if lay.pose else 0.0
+        v["frot"][:] = self.model.frames[self.frame_id].placement.rotation
+        if lay.pose and self.model.nq == n:  # the target orientation: held at R(q₀) (nq ≠ nv: hold_orientation)
+            self.hold_orientation(q0)
+        if accel_max is not None:
+            if not (math.isfinite(accel_max) and accel_max > 0):
+                raise ValueError(f"accel_max must be a finite number > 0 [rad/s²] (or None: off), got {accel_max!r}")
+            ws[K_AMAXDT] = float(accel_max) * float(dt)
+            v["C"][lay.accel_row0:lay.obstacle_row0, :n] = np.vstack([np.eye(n), -np.eye(n)])
+        ws[K_ACC0], ws[K_OBS0] = lay.accel_row0, lay.obstacle_row0
+        ws[K_GAIN], ws[K_DS] = float(gain), float(ds)
+        ws[K_NCAP], ws[K_NOBS] = len(capsules), len(spheres)
+        ws[K_DMIN] = math.inf
+        if len(capsules) and len(spheres):
+            v["caps"][:] = pack_capsules(capsules, self.model)
+            v["obs"][:] = np.array([s.as_array() for s in spheres]).reshape(-1, 7)
+        self._tasks = any_task(ws)
+
+    def hold_orientation(self, q_config) -> None:
+        """R_d ← the end-effector frame's rotation at Pinocchio configuration ``q_config`` (track="pose")."""
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q_config, dtype=np.float64))
+        self._v["Rd"][:] = self.data.oMf[self.frame_id].rotation
+
+    @property
+    def orientation_error(self) -> float:
+        """‖log3(R_d R(q)ᵀ)‖ [rad] of the last update (track="pose" only; NaN otherwise)."""
+        return float(self.ws[K_THETA]) if self.layout.pose else float("nan")
+
+    @property
+    def min_distance(self) -> float:
+        """The smallest capsule–sphere distance of the last update [m] (inf without obstacles)."""
+        return float(self.ws[K_DMIN])
 
     @property
     def sigma_min(self) -> float:
@@ -306,8 +354,9 @@ class KinematicQP:
 
     @property
     def dims(self) -> tuple[int, int, int]:
-        """(n_x, m, p) of the TVQP: n_x = n (hard) or n + 3 (soft), m = 3, p = 2n."""
-        return self.nx, 3, 2 * self.n
+        """(n_x, m, p) of the TVQP: n_x = n (hard) or n + m (soft); m = 3 (position) or 6 (pose), + user
+        rows; p = 2n (eq. 27) [+ 2n acceleration] [+ one per capsule–sphere pair] + user rows."""
+        return self.nx, self.m, self.layout.p
 
     def update(self, q: np.ndarray, qdot: np.ndarray, t: float, qv: np.ndarray | None = None) -> Snapshot:
         """Fill and return the (shared) snapshot at (q, q̇ = qdot, t); also sets p, w, σ_min.
@@ -328,7 +377,24 @@ class KinematicQP:
                         self.vmin, self.vmax, self.xi1, self.xi2, self.xi3, self.xi4,
                         s.rho, s.drho, s.A, s.dA, s.b, s.db, s.d, s.dd)
         self.sigma_min = math.sqrt(lam) if lam > 0.0 else 0.0
+        if self._tasks:  # the rows of pose, the acceleration limit, the obstacles (robots.tasks)
+            if self.layout.pairs:
+                gather_joint_data(data, self._v["caps"], self._v["jd"])
+            task_rows(self.ws, qdot, t, data.J, data.dJ, data.oMi[self.parent_joint].rotation, self.u_prev)
+        if self.user_tasks:
+            self._user_rows(q, qdot, t)
         return s
+
+    def _user_rows(self, q, qdot, t) -> None:
+        """Each user task (robots.tasks.UserTask) fills its own rows, after the compiled ones."""
+        s, lay = self.snap, self.layout
+        self.q, self.x, self.t = q, qdot, t
+        er, ir = lay.m_track, lay.user_row0
+        for task in self.user_tasks:
+            e, i = er + task.eq_rows, ir + task.ineq_rows
+            task.fill(self, s.A[er:e], s.b[er:e], s.dA[er:e], s.db[er:e], s.C[ir:i], s.d[ir:i], s.dC[ir:i],
+                      s.dd[ir:i])
+            er, ir = e, i
 
     def velocity_bounds(self, q, qdot=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(d⁻, d⁺, ḋ⁻, ḋ⁺) of eq. (27) at q (ḋ along q̇ = qdot; zeros if None)."""
