@@ -1,7 +1,7 @@
 """SO(3) helpers compiled with numba: log3 and its Jacobian (Pinocchio's ``pin.log3``, ``pin.Jlog3``).
 
-    log3(R) = θ a,  θ = arccos((tr R − 1)/2) ∈ [0, π],  [θ a]× = θ/(2 sin θ) (R − Rᵀ)
-    Jlog3(R) = I − ½[ω]× + (1/θ² − (1 + cos θ)/(2θ sin θ)) [ω]×²,   ω = log3(R)
+    log3(R) = θ a,  θ = atan2(½‖vee(R − Rᵀ)‖, (tr R − 1)/2) ∈ [0, π],  [θ a]× = θ/(2 sin θ) (R − Rᵀ)
+    Jlog3(R) = I + ½[ω]× + (1/θ² − (1 + cos θ)/(2θ sin θ)) [ω]×²,   ω = log3(R)
 
 Jlog3 is the Jacobian of log3 under a right (local) perturbation: log3(R exp(δ)) ≈ log3(R) + Jlog3(R) δ
 (Pinocchio's convention; tests/test_tasks.py checks both against Pinocchio). Near θ = 0 the Taylor
@@ -57,4 +57,4 @@ def jlog3_into(th, w, J):
     for i in range(3):
         for j in range(3):
             w2 = W[i, 0] * W[0, j] + W[i, 1] * W[1, j] + W[i, 2] * W[2, j]
-            J[i, j] = (1.0 if i == j else 0.0) - 0.5 * W[i, j] + alpha * w2
+            J[i, j] = (1.0 if i == j else 0.0) + 0.5 * W[i, j] + alpha * w2

@@ -1,0 +1,146 @@
+"""The tasks beyond eq. (26)–(27) (robots.tasks): log3 / Jlog3 against Pinocchio, every new row's time
+derivative against central differences, pose with qp against Pinocchio, obstacle clearance."""
+
+import os
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from robots.kinematic_qp import KinematicQP
+from robots.loading import load_robot
+from robots.obstacles import parse_obstacles
+from robots.paths import make_path
+from robots.tasks.obstacles import standin_capsules
+from robots.tasks.rotations import jlog3_into, log3_into
+
+os.environ["TVQP_OFFLINE"] = "1"
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda", offline=True)
+
+
+def test_log3_and_jlog3_match_pinocchio():
+    rng = np.random.default_rng(0)
+    e, J = np.zeros(3), np.zeros((3, 3))
+    for scale in (1e-9, 1e-5, 0.3, 1.5, 3.0):
+        for _ in range(5):
+            w = rng.normal(size=3)
+            w *= scale / np.linalg.norm(w)
+            R = pin.exp3(w)
+            th = log3_into(R, e)
+            np.testing.assert_allclose(e, pin.log3(R), rtol=1e-9, atol=1e-15)
+            assert np.isclose(th, np.linalg.norm(pin.log3(R)), rtol=1e-9, atol=1e-15)
+            jlog3_into(th, e, J)
+            np.testing.assert_allclose(J, pin.Jlog3(R), rtol=1e-7, atol=1e-9)
+
+
+def make_kqp(robot, **kw):
+    path = make_path("heart", robot.fk(robot.q_home), 10.0, 0.025)
+    return KinematicQP(robot.model, robot.ee_frame_id, path, robot.q_home, robot.q_lower, robot.q_upper,
+                       0.65, 1.0, 0.8, 0.8, kw.pop("kp", 2.0), **kw)
+
+
+FIELDS = ("A", "b", "C", "d")
+
+
+def _rows(kqp, q, x, t):
+    s = kqp.update(q, x, t)
+    return {f: getattr(s, f).copy() for f in FIELDS}, {f: getattr(s, "d" + f).copy() for f in FIELDS}
+
+
+@pytest.mark.parametrize("soft", [False, True])
+def test_row_derivatives_match_central_differences(panda, soft):
+    """Ȧ, ḃ, Ċ, ḋ of position + pose (k_p > 0: log3 and Jlog3 enter ḃ) + eq. (27) + acceleration + a static
+    and a moving obstacle, against central differences along (q + h q̇, t + h): ≤ 1e-6 relative."""
+    spheres = parse_obstacles("0.45,0.25,0.55,0.05;0.35,-0.25,0.45,0.04@0.1,0.2,-0.05")
+    kqp = make_kqp(panda, track="pose", capsules=standin_capsules(panda.model), spheres=spheres,
+                   accel_max=20.0, task="soft" if soft else "hard")
+    rng = np.random.default_rng(3)
+    h = 1e-6
+    worst = 0.0
+    for trial in range(4):
+        q = panda.q_home + rng.uniform(-0.4, 0.4, 7)
+        x = rng.uniform(-0.6, 0.6, 7)
+        t = 0.3 + trial
+        kqp.hold_orientation(panda.q_home + rng.uniform(-0.3, 0.3, 7))  # a target ≠ R(q): e_R ≠ 0
+        _, der = _rows(kqp, q, x, t)
+        plus, _ = _rows(kqp, q + h * x, x, t + h)
+        minus, _ = _rows(kqp, q - h * x, x, t - h)
+        for f in FIELDS:
+            fd = (plus[f] - minus[f]) / (2 * h)
+            scale = max(np.abs(fd).max(), 1e-3)
+            err = np.abs(der[f] - fd).max() / scale
+            worst = max(worst, err)
+            assert err <= 1e-6, (f, trial, err)
+    assert kqp.layout.pairs == len(standin_capsules(panda.model)) * 2
+    assert worst > 0.0
+
+
+def test_obstacle_row_is_the_velocity_damper(panda):
+    """The obstacle row's d equals ξ(d − d_s) + n̂·ċ and C q̇ = −ḋ + n̂·ċ (ḋ by central differences)."""
+    spheres = parse_obstacles("0.4,0.2,0.5,0.05@0.1,0,0")
+    caps = standin_capsules(panda.model)
+    kqp = make_kqp(panda, capsules=caps, spheres=spheres, obstacle_gain=3.0, safety_distance=0.02)
+    q, x, t = panda.q_home + 0.1, np.linspace(-0.3, 0.4, 7), 0.7
+    s = kqp.update(q, x, t)
+    r0 = kqp.layout.obstacle_row0
+    dist = kqp._v["dist"].copy()
+    h = 1e-6
+    kqp.update(q + h * x, x, t + h)
+    dp = kqp._v["dist"].copy()
+    kqp.update(q - h * x, x, t - h)
+    dm = kqp._v["dist"].copy()
+    ddot = (dp - dm) / (2 * h)
+    s = kqp.update(q, x, t)
+    Cx = s.C[r0:r0 + len(caps)] @ x
+    nc = s.d[r0:r0 + len(caps)] - 3.0 * (dist - 0.02)  # n̂·ċ
+    np.testing.assert_allclose(Cx, nc - ddot, atol=1e-7)
+
+
+def test_pose_with_qp_holds_the_orientation(panda):
+    """``pose`` with qp on the §5 heart: the orientation error, computed independently with Pinocchio from
+    the recorded q, stays tiny, while ``position`` lets the hand's orientation drift."""
+    from robots.control import Experiment, ExperimentConfig
+
+    out = {}
+    for track in ("position", "pose"):
+        r = Experiment(ExperimentConfig(model="qp", duration=1.0, track=track)).run()
+        assert r.status == "done"
+        R0 = panda.ee_pose(r.q0).rotation
+        err = []
+        data = panda.model.createData()
+        for qk in r.q[::10]:
+            pin.framesForwardKinematics(panda.model, data, qk)
+            err.append(np.linalg.norm(pin.log3(data.oMf[panda.ee_frame_id].rotation.T @ R0)))
+        out[track] = max(err)
+        s = r.summary()
+        assert np.isclose(s["max_orientation_error_rad"], max(np.nanmax(r.orientation_error), 0), rtol=1e-12)
+        assert s["max_orientation_error_rad"] >= out[track] - 1e-12
+        assert s["max_tracking_error_m"] < 1e-5
+    assert out["position"] > 5e-3  # the hand turns when only its position is tracked
+    assert out["pose"] < 1e-5
+
+
+@pytest.mark.parametrize("obstacle", ["static", "moving"])
+def test_clearance_kept_static_and_moving(panda, obstacle):
+    """A sphere the position-only arm passes through: with the obstacle rows, the clearance (measured on
+    the capsules after the run) stays ≥ d_s − 1 mm; without them it is violated."""
+    from robots.control import Experiment, ExperimentConfig
+
+    # beside the wrist, in the way of its motion (3 cm clear at the start); one coming at it at 0.1 m/s
+    text = {"static": "0.431,0.066,0.683,0.05", "moving": "0.541,0.110,0.675,0.05@-0.093,-0.037,0.007"}[obstacle]
+    base = ExperimentConfig(model="qp", duration=2.0, safety_distance=0.02)
+    ex = Experiment(base.__class__(**{**base.__dict__, "obstacles": text}))
+    r = ex.run()
+    assert r.status == "done", r.message
+    s = r.summary()
+    assert s["min_obstacle_clearance_m"] >= 0.02 - 1e-3, s["min_obstacle_clearance_m"]
+    assert s["max_tracking_error_m"] < 1e-5  # the redundant arm clears it and still tracks
+    # the same geometry measured along the run without the obstacle rows
+    from robots.tasks import measure
+
+    free = Experiment(base).run()
+    assert np.nanmin(measure.clearances(panda, ex.capsules, ex.spheres, free.t, free.q)) < 0.02 - 1e-3
