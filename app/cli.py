@@ -124,6 +124,11 @@ def add_config_flags(group, defaults: ExperimentConfig | None = None, skip: tupl
         if f.metadata.get("multi"):
             kw["nargs"] = "+"
         group.add_argument(*names, type=conv, metavar=f.name.upper() if "choices" not in kw else None, **kw)
+        if f.name == "obstacles":  # one sphere per flag, repeatable; appended to --obstacles (robots.obstacles)
+            group.add_argument("--obstacle", action="append", default=[], dest="obstacle_items",
+                               metavar="X,Y,Z,R[@VX,VY,VZ]",
+                               help="a sphere the arm keeps safety_distance from [m, base frame] (ours; "
+                                    "repeatable; appended to --obstacles)")
 
 
 def config_from_args(ns: argparse.Namespace, skip: tuple[str, ...] = ()) -> ExperimentConfig:
@@ -132,8 +137,11 @@ def config_from_args(ns: argparse.Namespace, skip: tuple[str, ...] = ()) -> Expe
         v = getattr(ns, f.name)
         return ",".join(v) if isinstance(v, list) else v  # a multi flag's values
 
-    return ExperimentConfig(**{f.name: value(f) for f in fields(ExperimentConfig)
-                               if f.name not in skip and hasattr(ns, f.name)})
+    values = {f.name: value(f) for f in fields(ExperimentConfig) if f.name not in skip and hasattr(ns, f.name)}
+    items = [s for s in getattr(ns, "obstacle_items", None) or [] if s.strip()]
+    if items and "obstacles" not in skip:
+        values["obstacles"] = ";".join([*([values["obstacles"]] if values.get("obstacles") else []), *items])
+    return ExperimentConfig(**values)
 
 
 def robot_list_requested(argv: list[str]) -> bool:

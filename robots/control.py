@@ -48,11 +48,11 @@ from .fused_loop import SELF_CHECK_TOL, FusedLoop, self_check, supported
 from .kinematic_qp import KinematicQP
 from .loading import arm_key, load_arm
 from .obstacles import parse_obstacles
-from .tasks.obstacles import arm_capsules_for, check_path_clear
 from .paths import Path, make_path
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
 from .results import ExperimentResult
+from .tasks.obstacles import arm_capsules_for, check_path_clear
 from .waypoints import waypoint_path
 
 __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOINT_LIMIT_PRESETS",

@@ -130,7 +130,7 @@ def gather(kws, jp):
 
 
 @njit(cache=True, nogil=True)
-def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov, jp):
+def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov, jp=None):
     """The eq. (26)–(27) snapshot at (q, x, t) into the workspace ``kws``; returns σ_min(J).
 
     Jw, dJw: Pinocchio's ``data.J``, ``data.dJ`` (6 × nv, world frame); R, tp, ov: the rotation,
@@ -173,8 +173,9 @@ def snapshot(kws, q, x, t, Jw, dJw, R, tp, ov, jp):
     sig = math.sqrt(lam) if lam > 0.0 else 0.0
     kws[K_SIGMA] = sig
     if m != 3 or int(kws[K_P]) != 2 * n:  # the tasks beyond eq. (26)–(27) (robots.tasks.compiled)
-        if kws[K_NCAP] * kws[K_NOBS] > 0.0:
-            gather(kws, jp)
+        if jp is not None:  # the capsules' joint data, when there are obstacles (else jd is empty)
+            if kws[K_NCAP] * kws[K_NOBS] > 0.0:
+                gather(kws, jp)
         task_rows(kws, x, t, Jw, dJw, R, _blk(seg(kws, S_LOOP), n, 2))
     return sig
 

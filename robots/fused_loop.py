@@ -8,14 +8,11 @@ at the first step that ends the run (a ``STOP_*`` code); ``Experiment`` turns th
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pinocchio as pin
 from numba import carray, farray, njit
 
 from . import pointers
-
 from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_SINGULAR_POSE, loop_blocks, qp_step
 
 # The table of addresses (int64) the Python loop hands to the compiled step instead of its nine

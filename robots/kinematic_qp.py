@@ -66,9 +66,31 @@ from .paths import PRM_SIZE
 from .tasks import Layout
 from .tasks.compiled import any_task, task_rows
 from .tasks.obstacles import gather_joint_data, pack_capsules
-from .workspace import (K_ACC0, K_AMAXDT, K_DMIN, K_DS, K_GAIN, K_HEADER, K_IOTA, K_KP, K_M, K_N, K_NCAP,  # noqa: F401
-                        K_NOBS, K_NX, K_OBS0, K_P, K_PATH, K_POSE, K_SIGMA, K_THETA, SEG, SEGMENTS, seg,
-                        segment_sizes)
+from .workspace import (  # noqa: F401
+    K_ACC0,
+    K_AMAXDT,
+    K_DMIN,
+    K_DS,
+    K_GAIN,
+    K_HEADER,
+    K_IOTA,
+    K_KP,
+    K_M,
+    K_N,
+    K_NCAP,
+    K_NOBS,
+    K_NX,
+    K_OBS0,
+    K_P,
+    K_PATH,
+    K_POSE,
+    K_SIGMA,
+    K_THETA,
+    SEG,
+    SEGMENTS,
+    seg,
+    segment_sizes,
+)
 
 LIMIT_CENTERS = ("paper", "midpoint")
 TRACKS = ("position", "pose")  # the end-effector task (robots.tasks.position / robots.tasks.pose, ours)

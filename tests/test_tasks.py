@@ -56,7 +56,7 @@ def test_row_derivatives_match_central_differences(panda, soft):
     """Ȧ, ḃ, Ċ, ḋ of position + pose (k_p > 0: log3 and Jlog3 enter ḃ) + eq. (27) + acceleration + a static
     and a moving obstacle, against central differences along (q + h q̇, t + h): ≤ 1e-6 relative."""
     spheres = parse_obstacles("0.45,0.25,0.55,0.05;0.35,-0.25,0.45,0.04@0.1,0.2,-0.05")
-    kqp = make_kqp(panda, track="pose", capsules=standin_capsules(panda.model), spheres=spheres,
+    kqp = make_kqp(panda, track="pose", capsules=standin_capsules(panda.model, panda.ee_frame_id), spheres=spheres,
                    accel_max=20.0, task="soft" if soft else "hard")
     rng = np.random.default_rng(3)
     h = 1e-6
@@ -75,14 +75,14 @@ def test_row_derivatives_match_central_differences(panda, soft):
             err = np.abs(der[f] - fd).max() / scale
             worst = max(worst, err)
             assert err <= 1e-6, (f, trial, err)
-    assert kqp.layout.pairs == len(standin_capsules(panda.model)) * 2
+    assert kqp.layout.pairs == len(standin_capsules(panda.model, panda.ee_frame_id)) * 2
     assert worst > 0.0
 
 
 def test_obstacle_row_is_the_velocity_damper(panda):
     """The obstacle row's d equals ξ(d − d_s) + n̂·ċ and C q̇ = −ḋ + n̂·ċ (ḋ by central differences)."""
     spheres = parse_obstacles("0.4,0.2,0.5,0.05@0.1,0,0")
-    caps = standin_capsules(panda.model)
+    caps = standin_capsules(panda.model, panda.ee_frame_id)
     kqp = make_kqp(panda, capsules=caps, spheres=spheres, obstacle_gain=3.0, safety_distance=0.02)
     q, x, t = panda.q_home + 0.1, np.linspace(-0.3, 0.4, 7), 0.7
     s = kqp.update(q, x, t)
@@ -144,3 +144,47 @@ def test_clearance_kept_static_and_moving(panda, obstacle):
 
     free = Experiment(base).run()
     assert np.nanmin(measure.clearances(panda, ex.capsules, ex.spheres, free.t, free.q)) < 0.02 - 1e-3
+
+
+def test_cli_flags_track_obstacle_safety_distance(capsys, monkeypatch):
+    """--track, --obstacle (repeatable, appended to --obstacles), --safety-distance reach the run; summary keys."""
+    import json
+
+    from app.headless import main
+
+    monkeypatch.setenv("TVQP_OFFLINE", "1")
+    code = main(["--model", "qp", "--duration", "0.3", "--track", "pose", "--obstacles", "0.6,0.4,0.9,0.04",
+                 "--obstacle", "0.431,0.066,0.683,0.05", "--obstacle", "0.5,-0.3,0.8,0.03@0,0.05,0",
+                 "--safety-distance", "0.015", "--json"])
+    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0, s
+    assert s["config"]["track"] == "pose" and s["config"]["safety_distance"] == 0.015
+    assert s["config"]["obstacles"] == "0.6,0.4,0.9,0.04;0.431,0.066,0.683,0.05;0.5,-0.3,0.8,0.03@0,0.05,0"
+    assert s["min_obstacle_clearance_m"] >= 0.015 - 1e-3
+    assert s["max_orientation_error_rad"] < 1e-6
+
+
+def test_obstacle_on_the_path_is_refused_or_relaxed():
+    """An obstacle within d_s of the end-effector path: refused before the start with where and when; the soft
+    task runs, keeps the clearance and reports the lag."""
+    from robots.control import Experiment, ExperimentConfig
+
+    on_path = "0.2,0.2,0.2,0.05;0.307,-0.1,0.487,0.01"  # obstacle 2 sits on the heart's path at t = 5 s
+    with pytest.raises(ValueError, match=r"obstacle 2 at t = \d+\.\d s, -?\d+ mm from the end-effector path"):
+        Experiment(ExperimentConfig(model="qp", duration=6.0, obstacles=on_path))
+    ex = Experiment(ExperimentConfig(model="qp", duration=6.0, obstacles=on_path, task="soft", abort_error=0.3))
+    assert any("obstacle 2" in w for w in ex.warnings)
+    s = ex.run().summary()
+    assert s["status"] == "done", s["message"]
+    assert s["min_obstacle_clearance_m"] >= 0.02 - 1e-3
+    assert s["task_lag_s"] > 0.5  # the hand goes round it (the soft task's slack), then catches up
+
+
+@pytest.mark.parametrize("bad, match", [("obstacle_gain", "obstacle_gain"), ("accel_max", "accel_max"),
+                                        ("track", "track")])
+def test_bad_task_fields(bad, match):
+    from robots.control import ExperimentConfig
+
+    value = {"obstacle_gain": -1.0, "accel_max": float("nan"), "track": "orientation"}[bad]
+    with pytest.raises(ValueError, match=match):
+        ExperimentConfig(**{bad: value}).validate()

@@ -9,8 +9,25 @@ from __future__ import annotations
 
 from numba import njit
 
-from ..workspace import (K_ACC0, K_AMAXDT, K_DMIN, K_DS, K_GAIN, K_KP, K_M, K_N, K_NCAP, K_NOBS, K_NX, K_OBS0,
-                         K_P, K_POSE, K_THETA, SEG, seg)
+from ..workspace import (
+    K_ACC0,
+    K_AMAXDT,
+    K_DMIN,
+    K_DS,
+    K_GAIN,
+    K_KP,
+    K_M,
+    K_N,
+    K_NCAP,
+    K_NOBS,
+    K_NX,
+    K_OBS0,
+    K_P,
+    K_POSE,
+    K_THETA,
+    SEG,
+    seg,
+)
 from .acceleration import accel_rows
 from .obstacles import CAP_COLS, JD_COLS, obstacle_rows
 from .pose import pose_rows

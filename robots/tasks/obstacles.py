@@ -151,14 +151,19 @@ def obstacle_rows(caps, jd, obs, t, gain, ds, Jw, dJw, x, C, dC, d, dd, row0, di
 STANDIN_RADIUS = 0.06  # m: the stand-in capsules' radius (a Panda link is ~0.06 m thick)
 
 
-def standin_capsules(model) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+def standin_capsules(model, ee_frame_id: int | None = None) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
     """A stand-in for robots.collision.arm_capsules (used only when that module is absent): one capsule per
-    moving joint j, from its origin to the next joint's origin (in j's frame), radius STANDIN_RADIUS. It
-    does NOT enclose the URDF meshes; tests build on it until the geometry work lands."""
+    moving joint j, from its origin to the next joint's origin (in j's frame; the last joint: to the
+    end-effector frame), radius STANDIN_RADIUS. It does NOT enclose the URDF meshes."""
     caps = []
     for j in range(1, model.njoints):
         children = [c for c in range(j + 1, model.njoints) if model.parents[c] == j]
-        b = model.jointPlacements[children[0]].translation.copy() if children else np.array([0.0, 0.0, 0.1])
+        if children:
+            b = model.jointPlacements[children[0]].translation.copy()
+        elif ee_frame_id is not None and model.frames[ee_frame_id].parentJoint == j:
+            b = model.frames[ee_frame_id].placement.translation.copy()
+        else:
+            b = np.array([0.0, 0.0, 0.1])
         caps.append((j, np.zeros(3), b, STANDIN_RADIUS))
     return caps
 
@@ -169,7 +174,7 @@ def arm_capsules_for(robot) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
     try:
         from .. import collision  # the geometry work (issue 23): capsules enclosing the URDF meshes
     except ImportError:
-        return standin_capsules(robot.model)
+        return standin_capsules(robot.model, robot.ee_frame_id)
     return [(int(c.joint), np.asarray(c.a, float), np.asarray(c.b, float), float(c.radius))
             for c in collision.arm_capsules(robot)]
 
