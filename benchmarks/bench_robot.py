@@ -25,6 +25,11 @@ second at dt = 1e-4: 1e4 steps / (steps/s).
 no Python call per step), and a line compares each with the built-in model it most resembles
 (``--like``; default znn for a zeroing plugin, gnn for a gradient one), measured in the same run.
 
+``--scenes position,pose,obstacles3`` (issue 23; default position): a row per scene — ``pose``
+(track="pose", 6 equality rows) and ``obstacles3`` (three spheres, robots.tasks.obstacles: one
+velocity-damper row per capsule–sphere pair) — in the same run as ``position``, with a line giving
+each scene's steps/s as a share of ``position``'s on the same arm, task, model and integrator.
+
 ``--parts``: where the time of one step goes (Panda, hard task, SPTC-AN-FOZNN and qp), for the
 reference path (``Experiment(fused=False)``: Pinocchio call + frame functions + assembly in
 ``KinematicQP.update``, then ``Stepper.step``) and the fused one (the Pinocchio call, then the one
@@ -76,6 +81,10 @@ DT = 1e-4  # ExperimentConfig's default step: the loop's control period
 def config(robot: str, model: str, task: str, **kw) -> ExperimentConfig:
     mu = 10.0 if task == "soft" and model in GRADIENT_MODELS else 1e4
     return ExperimentConfig(robot=robot, model=model, task=task, task_weight=mu, noise_amplitude=0.01, **kw)
+
+
+SCENES = {"position": {}, "pose": {"track": "pose"},
+          "obstacles3": {"obstacles": "0.431,0.066,0.683,0.05;0.6,0.4,0.9,0.04;0.5,-0.3,0.8,0.03@0,0.05,0"}}
 
 
 def stats(rates) -> dict:
@@ -159,6 +168,7 @@ def main(argv=None) -> int:
     ap.add_argument("--integrators", default="euler", help="comma-separated (solvers.INTEGRATORS); default euler")
     ap.add_argument("--plugin", action="append", default=[], metavar="FILE", help="a network plugin (repeatable)")
     ap.add_argument("--like", default=None, help="the built-in model a plugin is compared with")
+    ap.add_argument("--scenes", default="position", help=f"comma-separated of {', '.join(SCENES)} (issue 23)")
     ns = ap.parse_args(argv)
     plugin_models: list[str] = []
     if ns.plugin:
@@ -176,8 +186,10 @@ def main(argv=None) -> int:
         for task in ns.tasks.split(","):
             for m in models:
                 for integ in integrators if m != "qp" else ["euler"]:
-                    rows[(rname, task, m, integ)] = Experiment(config(rname, m, task, path=ns.path,
-                                                                      integrator=integ), rob)
+                    for scene in ns.scenes.split(","):
+                        key = (rname, task, m, integ) + ((scene,) if scene != "position" else ())
+                        rows[key] = Experiment(config(rname, m, task, path=ns.path, integrator=integ,
+                                                      **SCENES[scene]), rob)
         if not ns.no_pink:
             from benchmarks.bench_pink import make_pink_loop
 
@@ -188,7 +200,8 @@ def main(argv=None) -> int:
     for _ in range(ns.repeats):
         for key, obj in rows.items():
             blocks[key].append(time_pink(obj, ns.pink_steps) if key[2] == "pink" else time_block(obj, ns.steps))
-    table = [{"robot": k[0], "task": k[1], "model": k[2], "integrator": k[3], **stats(v),
+    table = [{"robot": k[0], "task": k[1], "model": k[2], "integrator": k[3],
+              "scene": k[4] if len(k) > 4 else "position", **stats(v),
               "s_per_sim_s": 1.0 / (DT * stats(v)["median_steps_per_s"])} for k, v in blocks.items()]
     pink = {r["robot"]: r["median_steps_per_s"] for r in table if r["model"] == "pink"}
     for r in table:
@@ -196,16 +209,26 @@ def main(argv=None) -> int:
     load = os.getloadavg()
     print(f"Robot loop, path {ns.path}, dt = 1e-4, {ns.steps} steps × {ns.repeats} interleaved blocks "
           f"(pink: {ns.pink_steps}); load average {load[0]:.1f} / {load[1]:.1f}\n")
-    print("| robot | task | model | family | integrator | steps/s (median) | p10 | p90 | µs/step | s per sim. s "
-          "| × pink |")
-    print("|---|---|---|---|---|---:|---:|---:|---:|---:|---:|")
+    print("| robot | task | scene | model | family | integrator | steps/s (median) | p10 | p90 | µs/step "
+          "| s per sim. s | × pink |")
+    print("|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|")
     for r in table:
         fam = "pink 4 + daqp" if r["model"] == "pink" else get_spec(r["model"]).family
         name = "pink" if r["model"] == "pink" else get_spec(r["model"]).display
         xp = f"{r['x_pink']:.1f}×" if r["x_pink"] is not None else "–"
-        print(f"| {r['robot']} | {r['task'] if r['model'] != 'pink' else '–'} | {name} | {fam} | {r['integrator']} | "
+        print(f"| {r['robot']} | {r['task'] if r['model'] != 'pink' else '–'} | {r['scene']} | {name} | {fam} | "
+              f"{r['integrator']} | "
               f"{r['median_steps_per_s']:,.0f} | {r['p10']:,.0f} | {r['p90']:,.0f} | {r['us_per_step']:.2f} | "
               f"{r['s_per_sim_s']:.2f} | {xp} |")
+    for r in table:
+        if r["scene"] == "position" or r["model"] == "pink":
+            continue
+        base = next(b for b in table if b["scene"] == "position" and all(b[k] == r[k] for k in
+                                                                           ("robot", "task", "model", "integrator")))
+        share = 100 * r["median_steps_per_s"] / base["median_steps_per_s"]
+        print(f"scene {r['scene']} on {r['robot']}/{r['task']}/{r['model']}/{r['integrator']}: "
+              f"{r['median_steps_per_s']:,.0f} steps/s = {share:.0f} % of position "
+              f"({base['median_steps_per_s']:,.0f}) in the same run")
     for m, like in likes.items():
         for r in table:
             if r["model"] != m:

@@ -45,14 +45,12 @@ from solvers.exact import daqp_error
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig, is_waypoint_file
 from .fused_loop import SELF_CHECK_TOL, FusedLoop, self_check, supported
-from .kinematic_qp import KinematicQP
 from .loading import arm_key, load_arm
-from .obstacles import parse_obstacles
 from .paths import Path, make_path
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
 from .results import ExperimentResult
-from .tasks.obstacles import arm_capsules_for, check_path_clear
+from .tasks.scene import make_kqp, scene_obstacles
 from .waypoints import waypoint_path
 
 __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOINT_LIMIT_PRESETS",
@@ -122,18 +120,9 @@ class Experiment:
             self.path = make_path(cfg.path, self.p0, self.period, cfg.heart_scale, scale=cfg.path_scale,
                                   offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
         qdot_max = velocity_bounds(cfg, robot)
-        self.spheres = parse_obstacles(cfg.obstacles)
-        self.capsules = arm_capsules_for(robot) if self.spheres else ()
-        if self.spheres:
-            self.warnings.extend(check_path_clear(self.path, self.spheres, cfg))
-        self.kqp = KinematicQP(robot.model, robot.ee_frame_id, self.path, self.q0, self.q_lower, self.q_upper,
-                               qdot_max, cfg.iota, cfg.kappa1, cfg.kappa2, cfg.kp, cfg.limit_center,
-                               cfg.task, cfg.task_weight, self.data, extra=F.loop_size(n), track=cfg.track,
-                               capsules=self.capsules, spheres=self.spheres, obstacle_gain=cfg.obstacle_gain,
-                               safety_distance=cfg.safety_distance, accel_max=cfg.accel_max, dt=cfg.dt,
-                               user_tasks=tuple(tasks))
-        if cfg.track == "pose":
-            self.kqp.hold_orientation(self.q0_config)
+        self.spheres, self.capsules = scene_obstacles(cfg, robot, self.path, self.warnings)
+        self.kqp = make_kqp(cfg, robot, self.path, self.q0, self.q0_config, (self.q_lower, self.q_upper), qdot_max,
+                            self.data, F.loop_size(n), self.capsules, self.spheres, tasks)
         sig0 = float(np.linalg.svd(self.kqp.jacobian(self.q0_config), compute_uv=False)[-1])
         if cfg.task == "hard" and sig0 < SINGULAR_START:
             raise ValueError(f"q0: the start pose is singular: σ_min(J(q0)) = {sig0:.3g} m/rad < "
@@ -156,7 +145,6 @@ class Experiment:
         self.q_config = self.q if robot.nq == n else self.q0_config.copy()
         blk["lo"][:], blk["hi"][:] = self.q_lower, self.q_upper
         self.q_lower, self.q_upper = blk["lo"], blk["hi"]  # views: one copy
-        self.kqp.u_prev = blk["u"]  # the acceleration limit's u_{k−1} (robots.tasks.acceleration)
         self._loop_blocks = blk
         integ = self.stepper.integrator
         ls[F.L_TAB:F.L_TAB + integ.packed().size] = integ.packed()

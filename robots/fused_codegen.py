@@ -47,6 +47,6 @@ def robot_module(net) -> types.ModuleType:
     h = hashlib.sha1(src.encode())
     for f in ("fused.py", "fused_loop.py", "kinematic_qp.py", "paths.py", "guard.py", "workspace.py", "pointers.py",
               "tasks/compiled.py", "tasks/pose.py", "tasks/rotations.py", "tasks/obstacles.py",
-              "tasks/acceleration.py"):
+              "tasks/acceleration.py", "tasks/joint_limits.py"):
         h.update((_HERE / f).read_bytes())
     return codegen.load_source(f"robot_{net.name}", src, h.hexdigest()[:16])

@@ -28,27 +28,28 @@ def orientation_errors(robot, frame_id: int, Rd: np.ndarray, q: np.ndarray) -> n
     return out
 
 
-def segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-    """Distance from point c to the segment [a, b]."""
-    u = b - a
-    uu = float(u @ u)
-    tau = 0.0 if uu == 0.0 else min(1.0, max(0.0, float((c - a) @ u) / uu))
-    return float(np.linalg.norm(c - (a + tau * u)))
-
-
 def clearances(robot, capsules, spheres, t: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(K,) min over capsule–sphere pairs of the distance at sample k [m]; NaN rows stay NaN."""
     model, data = robot.model, robot.model.createData()
-    out = np.full(q.shape[0], np.nan)
-    for k in range(q.shape[0]):
-        if not (np.all(np.isfinite(q[k])) and np.isfinite(t[k])):
-            continue
+    K, nc = q.shape[0], len(capsules)
+    ok = np.all(np.isfinite(q), axis=1) & np.isfinite(t)
+    A, B = np.full((K, nc, 3), np.nan), np.full((K, nc, 3), np.nan)
+    loc = [(int(j), np.asarray(a, float), np.asarray(b, float)) for j, a, b, _ in capsules]
+    for k in np.nonzero(ok)[0]:
         pin.forwardKinematics(model, data, robot.configuration(q[k]))
-        best = np.inf
-        for j, a, b, r in capsules:
-            M = data.oMi[int(j)]
-            A, B = M.act(np.asarray(a, float)), M.act(np.asarray(b, float))
-            for s in spheres:
-                best = min(best, segment_distance(A, B, s.center_at(float(t[k]))) - s.radius - r)
-        out[k] = best
+        for i, (j, a, b) in enumerate(loc):
+            M = data.oMi[j]
+            A[k, i], B[k, i] = M.act(a), M.act(b)
+    radii = np.array([c[3] for c in capsules], dtype=np.float64)
+    out = np.full(K, np.inf)
+    tt = np.where(ok, t, 0.0)
+    for s in spheres:
+        c = np.asarray(s.center)[None, None, :] + tt[:, None, None] * np.asarray(s.velocity)[None, None, :]
+        u = B - A
+        uu = np.einsum("kij,kij->ki", u, u)
+        tau = np.clip(np.einsum("kij,kij->ki", c - A, u) / np.where(uu > 0, uu, 1.0), 0.0, 1.0)
+        tau = np.where(uu > 0, tau, 0.0)
+        dist = np.linalg.norm(c - (A + tau[..., None] * u), axis=2) - s.radius - radii[None, :]
+        out = np.minimum(out, dist.min(axis=1))
+    out[~ok] = np.nan
     return out

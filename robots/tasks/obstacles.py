@@ -171,9 +171,11 @@ def standin_capsules(model, ee_frame_id: int | None = None) -> list[tuple[int, n
 def arm_capsules_for(robot) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
     """The arm's collision capsules as (joint id, a, b, radius) in the joint's frame: the geometry of
     robots.collision (capsules that enclose the URDF collision meshes) when present, else the stand-in."""
-    try:
-        from .. import collision  # the geometry work (issue 23): capsules enclosing the URDF meshes
-    except ImportError:
+    import importlib
+
+    try:  # the geometry work (issue 23): capsules enclosing the URDF meshes
+        collision = importlib.import_module("robots.collision")
+    except ModuleNotFoundError:
         return standin_capsules(robot.model, robot.ee_frame_id)
     return [(int(c.joint), np.asarray(c.a, float), np.asarray(c.b, float), float(c.radius))
             for c in collision.arm_capsules(robot)]
