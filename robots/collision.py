@@ -218,6 +218,11 @@ def arm_capsules(robot_or_model, urdf_path: str | None = None, package_dirs=()) 
                     np.array(B, dtype=np.float64).reshape(-1, 3), np.array(R, dtype=np.float64))
 
 
+@functools.lru_cache(maxsize=16)
+def _robot_capsules(robot) -> Capsules:
+    return arm_capsules(robot)
+
+
 # ----------------------------------------------------------------------------------------------
 # sphere–capsule distance (the numpy reference)
 
@@ -292,7 +297,7 @@ def clearance(robot, q_trajectory, spheres, times) -> Clearance:
     if not spheres or len(Q) == 0:
         return Clearance(math.inf, math.nan, -1, "", 0, 0)
     model, geom = robot.model, collision_model(robot)
-    caps = arm_capsules(robot)
+    caps = _robot_capsules(robot)
     link_of = {name: k for k, name in enumerate(caps.links)}
     objs: list[list[int]] = [[] for _ in caps.links]  # geometry object ids of each capsule's link
     for g, obj in enumerate(geom.geometryObjects):
@@ -300,14 +305,20 @@ def clearance(robot, q_trajectory, spheres, times) -> Clearance:
         objs[link_of[name]].append(g)
     data = model.createData()
     N, K = len(Q), len(caps)
-    centres = np.stack([np.stack([s.center_at(t) for s in spheres]) for t in T])  # (N, S, 3)
+    c0 = np.array([s.center for s in spheres], dtype=np.float64)
+    vel = np.array([s.velocity for s in spheres], dtype=np.float64)
+    centres = c0[None, :, :] + T[:, None, None] * vel[None, :, :]  # (N, S, 3): c(t) = c₀ + v t
     rad = np.array([s.radius for s in spheres])
-    A = np.empty((N, K, 3))
-    B = np.empty((N, K, 3))
     confs = [robot.configuration(q) for q in Q]
+    Rj = np.empty((N, K, 3, 3))
+    pj = np.empty((N, K, 3))
     for i, qc in enumerate(confs):
         pin.forwardKinematics(model, data, qc)
-        A[i], B[i] = caps.world(data)
+        for k, j in enumerate(caps.joint):
+            M = data.oMi[int(j)]
+            Rj[i, k], pj[i, k] = M.rotation, M.translation
+    A = np.einsum("nkij,kj->nki", Rj, caps.a) + pj
+    B = np.einsum("nkij,kj->nki", Rj, caps.b) + pj
     lb, _, _ = _signed(A[:, :, None, :], B[:, :, None, :], caps.radius[None, :, None], centres[:, None, :, :],
                        rad[None, None, :])  # (N, K, S)
     order = np.argsort(lb, axis=None, kind="stable")
