@@ -47,16 +47,26 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Capsules", "Clearance", "arm_capsules", "clearance", "collision_model", "min_obstacle_clearance",
+__all__ = ["Capsule", "Capsules", "Clearance", "arm_capsules", "clearance", "collision_model", "min_obstacle_clearance",
            "segment_points", "sphere_capsule_distance"]
 
 CYLINDER_SIDES = 32  # the polygon that circumscribes a cylinder's end circles
 _TOL = 1e-12
+
+
+class Capsule(NamedTuple):
+    """One capsule (an item of :class:`Capsules`): segment a–b [m] in joint ``joint``'s frame, radius [m]."""
+
+    link: str
+    joint: int
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
 
 
 @dataclass(frozen=True)
@@ -71,6 +81,11 @@ class Capsules:
 
     def __len__(self) -> int:
         return len(self.links)
+
+    def __iter__(self):
+        """The capsules one by one (:class:`Capsule`)."""
+        for k, link in enumerate(self.links):
+            yield Capsule(link, int(self.joint[k]), self.a[k].copy(), self.b[k].copy(), float(self.radius[k]))
 
     @property
     def packed(self) -> np.ndarray:

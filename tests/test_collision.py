@@ -39,6 +39,9 @@ def test_every_link_with_collision_geometry_has_a_capsule(robot):
     assert caps.packed.shape == (len(caps), 8) and caps.packed.dtype == np.float64
     assert np.array_equal(caps.packed[:, 0].astype(int), caps.joint)
     assert np.all(caps.radius > 0) and np.all(caps.joint >= 0) and np.all(caps.joint < robot.model.njoints)
+    items = list(caps)  # one by one: (link, joint, a, b, radius)
+    assert [c.link for c in items] == list(caps.links) and items[-1].radius == caps.radius[-1]
+    assert np.array_equal(items[0].a, caps.a[0]) and isinstance(items[0].joint, int)
 
 
 def test_capsules_enclose_every_vertex_and_ball(robot):
