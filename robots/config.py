@@ -177,7 +177,7 @@ class ExperimentConfig:
     # --- your own task and plant (ours; robots.tasks, robots.obstacles, robots.plant) --------------
     track: str = _f("position", "end-effector task: position = eq. (26)'s 3-D position (the paper); pose = "
                     "position and orientation, 6 rows (ours)", TRACKS, ours=True, ours_choices=("pose",),
-                    group="Beyond the paper")
+                    group="Beyond the paper", label="Track", lab=True)
     obstacles: str | None = _f(None, "spheres the arm keeps safety_distance from (ours): 'x,y,z,r;…' in the "
                                "base frame [m]; a moving one 'x,y,z,r@vx,vy,vz' [m/s] (robots.obstacles)",
                                ours=True, group="Beyond the paper")

@@ -128,6 +128,8 @@ class LabPush:
             if board != self.html_scores.content:
                 self.html_scores.content = board
         self.scene.show_meshes()
+        self.triads.update(self.scene.arms, s.runs)  # ours (issue 23)
+        self.obstacles.push(now)
 
     def _push_plots(self) -> None:
         s = self.session

@@ -184,6 +184,10 @@ class RemoteStepper:
             taken, total = max(taken, k), total + k
         return taken, total
 
+    def set_obstacles(self, which: list[int], spheres) -> None:
+        """Runs ``which`` take the obstacle spheres ``spheres`` (Experiment.set_obstacles; a drag in the lab)."""
+        self._call(("obstacles", list(which), tuple(spheres)))
+
     def reset(self, exps: list[Experiment], which: list[int]) -> None:
         self._sync(exps, self._call(("reset", which)))
 
@@ -354,6 +358,10 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
                     except NUMERICAL as exc:  # this run stops (the parent logs it); the others go on
                         error = f"{type(exc).__name__}: {exc}"
                     reply.append(write(i, error))
+            elif op == "obstacles":  # a dragged obstacle (app.lab.obstacles): the next step sees it
+                for i in msg[1]:
+                    exps[i].set_obstacles(msg[2])
+                reply = None
             elif op == "reset":
                 for i in msg[1]:
                     exps[i].reset()

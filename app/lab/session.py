@@ -91,6 +91,7 @@ class Session(RobotLoads, Stepping):
         self.steps_rate = 0.0  # smoothed solver steps per wall second (all runs)
         self.rtf = 0.0  # smoothed real-time factor
         self.warning = ""  # why the last settings were not applied, or what looks suspicious
+        self.obstacle_note = ""  # why the runs did not take a dragged obstacle (app.lab.obstacles)
         self.compiling = ""  # while numba compiles for the runs: what and how far (compile_status)
         self.started_at = clock()
         self.first_step_at: float | None = None  # clock() when the runs first advanced
@@ -115,7 +116,8 @@ class Session(RobotLoads, Stepping):
 
     def post(self, command: str, *args) -> None:
         """Queue a command (toggle_play, play, pause, reset, single_step, set_speed, set_loop)."""
-        if command not in ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop"):
+        if command not in ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop",
+                           "set_obstacles"):
             raise ValueError(f"unknown lab command {command!r}")
         self._commands.append((command, args))
 
@@ -187,6 +189,12 @@ class Session(RobotLoads, Stepping):
 
     def set_loop(self, loop: bool) -> None:
         self.loop = bool(loop)
+
+    def set_obstacles(self, obstacles) -> None:
+        """The running experiments take the spheres of ``obstacles`` (an app.lab.obstacles.ObstacleSet, ours)."""
+        from .obstacles import apply_to_runs
+
+        self.obstacle_note = apply_to_runs(self, obstacles)
 
     def reset(self) -> None:
         """Every run back to t = 0 (same settings)."""

@@ -24,10 +24,12 @@ from . import memory, readouts, replay
 from .downloads import LabDownloads
 from .errors import ErrorLog
 from .gui import LabGui
+from .obstacle_panel import ObstaclePanel
 from .plots import Plots
 from .push import LabPush
 from .scene import LabScene
 from .session import Session
+from .triads import Triads
 from .uploads import LabUploads
 
 REPLAY_DIR = Path("out") / "replays"  # under the working directory (as the studies' and sweeps' out/)
@@ -76,6 +78,8 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
         self._build_gui(self.base_config, models, speed, loop, layout or "row", lens)
         self.plots = Plots(server)
         self.plots.dock(server.gui)
+        self.obstacles = ObstaclePanel(self)  # ours (issue 23): spheres, gizmos, clearance
+        self.triads = Triads(server)
         self.session = Session(self._settings, clock=clock, offline=offline, speed=speed, loop=loop,
                                playing=playing, debounce=debounce, frame_hz=push_hz, step_budget=step_budget,
                                history_capacity=history_capacity, background_load=background_load,
@@ -95,7 +99,7 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
     # ------------------------------------------------------------------ settings
     def _settings(self) -> tuple[ExperimentConfig, list[str]]:
         """What the controls describe (called by the session when it applies)."""
-        cfg = self.controls.config(self.base_config)
+        cfg = self.obstacles.config(self.controls.config(self.base_config))
         first = cfg.model
         return cfg, [first] + [m for m, cb in self.cb_models.items() if cb.value and m != first]
 

@@ -1,0 +1,122 @@
+"""app.lab.obstacles (no browser): the drag velocity, the runs' update, the readout's sentences."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from app.lab.obstacles import (
+    SETTLE_AFTER,
+    ObstacleSet,
+    apply_to_runs,
+    clearances,
+    path_gaps,
+    place_new,
+    why_infeasible,
+)
+from robots.obstacles import Sphere, parse_obstacles
+
+
+def test_drag_velocity_from_successive_positions_and_sim_times():
+    s = ObstacleSet([Sphere((0.5, 0.0, 0.5), 0.05)])
+    s.move(0, (0.5, 0.0, 0.5), sim_t=1.0, wall_t=10.0)  # the first update of a drag: no velocity yet
+    assert np.allclose(s.items[0].v, 0.0)
+    s.move(0, (0.5, 0.02, 0.5), sim_t=1.1, wall_t=10.1)  # 0.2 m/s in y, smoothed by 0.5
+    assert np.allclose(s.items[0].v, [0.0, 0.1, 0.0])
+    s.move(0, (0.5, 0.04, 0.5), sim_t=1.2, wall_t=10.2)
+    assert np.allclose(s.items[0].v, [0.0, 0.15, 0.0])
+    # the runs' convention: c(t) = c₀ + v t is the gizmo's position now, moving at v
+    sp = s.spheres()[0]
+    assert np.allclose(sp.center_at(1.2), [0.5, 0.04, 0.5]) and sp.velocity == pytest.approx((0.0, 0.15, 0.0))
+    # paused (sim time does not move): a jump, no velocity
+    s.move(0, (0.6, 0.04, 0.5), sim_t=1.2, wall_t=10.3)
+    assert np.allclose(s.items[0].v, 0.0) and np.allclose(s.positions(1.2)[0], [0.6, 0.04, 0.5])
+
+
+def test_settle_and_restart_keep_the_position():
+    s = ObstacleSet([Sphere((0.5, 0.0, 0.5), 0.05)])
+    s.move(0, (0.5, 0.0, 0.5), 1.0, 0.0)
+    s.move(0, (0.5, 0.1, 0.5), 1.1, 0.05)
+    assert np.any(s.items[0].v != 0)
+    assert not s.settle(1.1, 0.05 + SETTLE_AFTER / 2)
+    p = s.positions(1.3)[0]
+    assert s.settle(1.3, 0.05 + SETTLE_AFTER)  # at rest where it is at t = 1.3
+    assert np.allclose(s.items[0].v, 0.0) and np.allclose(s.positions(5.0)[0], p)
+    assert parse_obstacles(s.text(1.3))[0].center == pytest.approx(tuple(np.round(p, 6)), abs=1e-6)
+
+
+def test_text_keeps_config_motion_and_validates():
+    s = ObstacleSet.from_text("0.5,0,0.5,0.05@0,0.1,0;0.3,0.3,0.4,0.04")
+    assert len(s) == 2 and s.text() == "0.5,0,0.5,0.05@0,0.1,0;0.3,0.3,0.4,0.04"
+    assert np.allclose(s.positions(2.0)[0], [0.5, 0.2, 0.5])
+    k = s.add((0.1, 0.2, 0.9), 0.03)
+    assert k == 2 and s.count_version == 1 and parse_obstacles(s.text())[2].radius == 0.03
+    s.remove(0)
+    assert len(s) == 2 and s.count_version == 2
+    with pytest.raises(ValueError, match="radius"):
+        s.add((0, 0, 1), -0.1)
+    with pytest.raises(ValueError, match="centre"):
+        s.add((0, math.nan, 1))
+    with pytest.raises(ValueError, match="index"):
+        s.remove(7)
+    s.move(0, (math.inf, 0, 0), 0.0)  # garbage from a browser: ignored
+    assert np.all(np.isfinite(s.positions(0.0)))
+
+
+class _Exp:
+    def __init__(self, text, has_setter=True):
+        self.config = SimpleNamespace(obstacles=text)
+        self.got = None
+        if has_setter:
+            self.set_obstacles = lambda spheres: setattr(self, "got", spheres)
+
+
+def test_apply_to_runs_reaches_the_runs_and_the_stepping_process():
+    s = ObstacleSet.from_text("0.5,0,0.5,0.05")
+    s.move(0, (0.5, 0.1, 0.5), 0.3, 0.0)
+    sent = []
+    remote = SimpleNamespace(set_obstacles=lambda which, spheres: sent.append((which, spheres)))
+    runs = [SimpleNamespace(exp=_Exp("0.5,0,0.5,0.05")), SimpleNamespace(exp=_Exp("0.5,0,0.5,0.05;1,1,1,0.1"))]
+    session = SimpleNamespace(runs=runs, remote=remote)
+    s.pending = True
+    assert apply_to_runs(session, s) == ""
+    assert runs[0].exp.got == s.spheres() and runs[1].exp.got is None  # another count: its restart is pending
+    assert sent == [([0], s.spheres())] and not s.pending and s.applied_move == s.move_version
+    old = SimpleNamespace(runs=[SimpleNamespace(exp=_Exp("0.5,0,0.5,0.05", has_setter=False))], remote=None)
+    assert "set_obstacles" in apply_to_runs(old, s)
+
+
+def test_why_infeasible_and_path_gaps():
+    path = np.column_stack([np.full(101, 0.4), np.linspace(0.0, 0.1, 101), np.full(101, 0.5)])  # sampled
+    centres, radii = np.array([[0.4, 0.05, 0.56], [1.0, 1.0, 1.0]]), np.array([0.05, 0.1])
+    gaps = path_gaps(path, centres, radii)
+    assert gaps[0] == pytest.approx(0.01) and gaps[1] > 0.5
+    hard = why_infeasible(path, centres, radii, 0.02, "hard")
+    assert "obstacle 1 (10 mm)" in hard and "infeasible" in hard and "task = soft" in hard
+    assert "obstacle 2" not in hard
+    assert "keeps the clearance" in why_infeasible(path, centres, radii, 0.02, "soft")
+    assert why_infeasible(path, centres, radii, 0.005, "hard") == ""
+
+
+def test_place_new_beside_the_path_clear_of_base_and_others():
+    path = np.array([[0.4, 0.0, 0.5], [0.4, 0.1, 0.5], [0.45, 0.05, 0.55]])
+    c1 = place_new(path, np.zeros((0, 3)), np.zeros(0))
+    assert path_gaps(path, c1[None], np.array([0.05]))[0] >= 0.12 - 1e-9
+    c2 = place_new(path, c1[None], np.array([0.05]))
+    assert np.linalg.norm(c2 - c1) > 0.1 and np.linalg.norm(c2) > 0.2
+
+
+def test_clearances_per_run_on_the_meshes():
+    from robots.collision import min_obstacle_clearance
+    from robots.loading import load_robot
+
+    robot = load_robot("panda", offline=True)
+    qs = [robot.q_home, robot.q_home + 0.1, np.full(robot.nv, np.nan)]
+    out = clearances(robot, qs, np.array([[0.5, 0.3, 0.5]]), np.array([0.05]))
+    assert out[0][0] == pytest.approx(min_obstacle_clearance(robot, qs[0][None], [Sphere((0.5, 0.3, 0.5), 0.05)],
+                                                             [0.0]))
+    assert out[0][1].startswith("panda_") and out[0][2] == 1 and out[0][0] != out[1][0]
+    assert math.isnan(out[2][0])
