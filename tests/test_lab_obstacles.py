@@ -15,6 +15,7 @@ from app.lab.obstacles import (
     clearances,
     path_gaps,
     place_new,
+    set_run_obstacles,
     why_infeasible,
 )
 from robots.obstacles import Sphere, parse_obstacles
@@ -87,6 +88,18 @@ def test_apply_to_runs_reaches_the_runs_and_the_stepping_process():
     assert sent == [([0], s.spheres())] and not s.pending and s.applied_move == s.move_version
     old = SimpleNamespace(runs=[SimpleNamespace(exp=_Exp("0.5,0,0.5,0.05", has_setter=False))], remote=None)
     assert "set_obstacles" in apply_to_runs(old, s)
+
+
+def test_set_run_obstacles_writes_the_obstacle_block_without_a_setter():
+    block = np.zeros((1, 7))
+    exp = SimpleNamespace(kqp=SimpleNamespace(_v={"obs": block}))
+    sp = (Sphere((0.5, 0.1, 0.5), 0.05, (0.0, 0.2, 0.0)),)
+    set_run_obstacles(exp, sp)
+    assert np.array_equal(block[0], sp[0].as_array()) and exp.spheres == sp
+    with pytest.raises(ValueError, match="1 spheres, got 2"):
+        set_run_obstacles(exp, sp * 2)
+    with pytest.raises(AttributeError, match="set_obstacles"):
+        set_run_obstacles(SimpleNamespace(kqp=SimpleNamespace()), sp)
 
 
 def test_why_infeasible_and_path_gaps():

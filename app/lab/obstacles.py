@@ -7,7 +7,7 @@ runs' simulated time. Two ways a change reaches the runs:
   goes into the config field ``obstacles`` (:meth:`ObstacleSet.text`, the spheres where they are
   now, a dragged one at rest) and the runs restart with it (the lab's usual settings path).
 * **A drag** moves a sphere while the runs go on: :func:`apply_to_runs` hands every running
-  Experiment the new spheres (``Experiment.set_obstacles``) and the stepping child process too
+  Experiment the new spheres (:func:`set_run_obstacles`) and the stepping child process too
   (``RemoteStepper.set_obstacles``), through the session's command queue (one pending command at
   a time: a drag's updates collapse into the latest). The drag's velocity is estimated from
   successive gizmo positions and the simulated times they arrived at (:meth:`ObstacleSet.move`:
@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robots.collision import clearance
-from robots.obstacles import Sphere, format_obstacles, parse_obstacles
+from robots.obstacles import Sphere, format_obstacles, packed, parse_obstacles
 
 VELOCITY_SMOOTHING = 0.5  # weight of the newest Δp/Δt in the drag-velocity estimate (choice, ours)
 SETTLE_AFTER = 0.25  # [s] wall time without a gizmo update after which a dragged sphere is at rest
@@ -166,6 +166,27 @@ class ObstacleSet:
             self.move_version += 1
 
 
+def set_run_obstacles(exp, spheres) -> None:
+    """Experiment ``exp`` takes ``spheres`` (as many as it has): ``exp.set_obstacles`` where the
+    Experiment has it; else (until it does) the packed rows [c₀, r, v] of the obstacle block of its
+    KinematicQP workspace (``kqp._v["obs"]``, which its steps read, robots.tasks.obstacles).
+    AttributeError when neither exists, ValueError for another count."""
+    spheres = tuple(spheres)
+    setter = getattr(exp, "set_obstacles", None)
+    if setter is not None:
+        setter(spheres)
+        return
+    block = getattr(getattr(exp, "kqp", None), "_v", {}).get("obs") if hasattr(getattr(exp, "kqp", None), "_v") \
+        else None
+    if block is None:
+        raise AttributeError("this build's Experiment has no set_obstacles: the runs keep their obstacles")
+    rows = packed(spheres)
+    if rows.shape != block.shape:
+        raise ValueError(f"obstacles: the run has {block.shape[0]} spheres, got {rows.shape[0]}")
+    block[...] = rows
+    exp.spheres = spheres
+
+
 def apply_to_runs(session, obstacles: ObstacleSet) -> str:
     """Hand the set's spheres to every run of ``session`` and to its stepping process (module docstring).
 
@@ -180,14 +201,10 @@ def apply_to_runs(session, obstacles: ObstacleSet) -> str:
     for i, run in enumerate(session.runs):
         if len(parse_obstacles(run.exp.config.obstacles)) != len(spheres):
             continue
-        setter = getattr(run.exp, "set_obstacles", None)
-        if setter is None:
-            why = "this build's Experiment has no set_obstacles: the runs keep their obstacles"
-            continue
         try:
-            setter(spheres)
+            set_run_obstacles(run.exp, spheres)
             which.append(i)
-        except ValueError as exc:
+        except (AttributeError, ValueError) as exc:
             why = str(exc)
     remote = getattr(session, "remote", None)
     if which and remote is not None and hasattr(remote, "set_obstacles"):

@@ -359,8 +359,10 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
                         error = f"{type(exc).__name__}: {exc}"
                     reply.append(write(i, error))
             elif op == "obstacles":  # a dragged obstacle (app.lab.obstacles): the next step sees it
+                from .obstacles import set_run_obstacles
+
                 for i in msg[1]:
-                    exps[i].set_obstacles(msg[2])
+                    set_run_obstacles(exps[i], msg[2])
                 reply = None
             elif op == "reset":
                 for i in msg[1]:
