@@ -133,3 +133,52 @@ def test_clearances_per_run_on_the_meshes():
                                                              [0.0]))
     assert out[0][1].startswith("panda_") and out[0][2] == 1 and out[0][0] != out[1][0]
     assert math.isnan(out[2][0])
+
+
+class FakeClock:
+    def __init__(self, t: float = 100.0):
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_lab_drag_reaches_the_running_experiment():
+    """A Lab (no browser): a sphere from the config is dragged while the run plays; the run's obstacle
+    rows get the gizmo's position and the drag's velocity, without a restart. Needs the obstacle rows
+    of the TVQP (robots.tasks, the tasks work): skipped without them."""
+    pytest.importorskip("robots.tasks", reason="the obstacle rows of the TVQP (robots.tasks) are not in this tree")
+    import viser
+
+    from app.lab import Lab
+    from robots.control import ExperimentConfig
+    from tests.conftest import free_port
+
+    clock = FakeClock()
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        cfg = ExperimentConfig(model="qp", dt=1e-3, obstacles="0.3,0.45,0.5,0.05")
+        lab = Lab(server, cfg, ["qp"], playing=True, background_load=False, clock=clock, debounce=0.0)
+        for _ in range(3):
+            clock.t += 1 / 30
+            lab.update()
+        run_id, exp = lab.run_id, lab.runs[0].exp
+        assert exp.t > 0 and len(lab.obstacles._balls[0]) == 1
+        holder = lab.obstacles._balls[0][0][0]
+        for _ in range(4):  # drag +1 cm in x per frame
+            holder.position = tuple(np.asarray(holder.position) + [0.01, 0.0, 0.0])
+            lab.obstacles._on_drag(0, holder)
+            clock.t += 1 / 30
+            lab.update()
+        clock.t += 1 / 30
+        lab.update()  # the last drag's command, applied before this frame's steps
+        assert lab.run_id == run_id and lab.runs[0].exp is exp  # no restart
+        sp = exp.spheres[0]
+        ob = lab.obstacles.set.items[0]
+        assert np.allclose(sp.center_at(ob.last_sim), holder.position)
+        assert sp.velocity[0] > 0.05 and abs(sp.velocity[1]) < 1e-12  # the drag's velocity, in x
+        block = exp.kqp._v["obs"]
+        assert np.allclose(block[0], sp.as_array())
+        assert "QP (exact):" in lab.obstacles.md_clearance.content
+    finally:
+        server.stop()

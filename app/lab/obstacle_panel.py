@@ -193,8 +193,8 @@ class ObstaclePanel:
         ds = float(s.config.safety_distance)
         lines = [f"**Clearance** (coal, collision meshes; d_s = {ds * 1e3:g} mm)"]
         for run, (d, link, ob), lo in zip(s.runs, self.last, self.minimum, strict=True):
-            mark = "🔴" if d < 0 else ("🟠" if d < ds else "🟢")
-            lines.append(f"- {mark} {display_name(run.model)}: **{d * 1e3:.1f} mm** now ({link} ↔ obstacle {ob}), "
+            mark = " (overlap)" if d < 0 else (" (< d_s)" if d < ds else "")
+            lines.append(f"- {display_name(run.model)}: **{d * 1e3:.1f} mm**{mark} now ({link} ↔ obstacle {ob}), "
                          f"min {lo * 1e3:.1f} mm")
         why = why_infeasible(s.runs[0].exp.path.points(400), pos, radii, ds, s.config.task)
         if len(parse_obstacles(s.runs[0].exp.config.obstacles)) != len(self.set):
