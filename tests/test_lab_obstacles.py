@@ -180,5 +180,44 @@ def test_lab_drag_reaches_the_running_experiment():
         block = exp.kqp._v["obs"]
         assert np.allclose(block[0], sp.as_array())
         assert "QP (exact):" in lab.obstacles.md_clearance.content
+        # the run's own rows see the dragged sphere: its capsule distance is the one at the gizmo's position
+        from robots.collision import arm_capsules, sphere_capsule_distance
+
+        clock.t += 1 / 30
+        lab.update()
+        d = sphere_capsule_distance(exp.robot.model, arm_capsules(exp.robot), exp.q_config,
+                                    sp.center_at(exp.t), sp.radius)[0].min()
+        assert exp.kqp.min_distance == pytest.approx(d, abs=2e-3)  # (its last update is a step or so earlier)
     finally:
         server.stop()
+
+
+def test_remote_stepping_process_takes_the_drag():
+    """The lab's stepping child (app.lab.remote) gets the dragged spheres: its steps, mirrored back,
+    match an in-process Experiment given the same spheres at the same step, bit for bit."""
+    pytest.importorskip("robots.tasks", reason="the obstacle rows of the TVQP (robots.tasks) are not in this tree")
+    from app.lab.remote import RemoteStepper
+    from robots.control import Experiment, ExperimentConfig
+    from robots.loading import load_robot
+
+    panda = load_robot("panda", offline=True)
+    cfg = ExperimentConfig(model="qp", dt=1e-3, duration=1.0, obstacles="0.3,0.45,0.5,0.05")
+    mirrored, local = Experiment(cfg, panda), Experiment(cfg, panda)
+    remote = RemoteStepper(offline=True)
+    try:
+        remote.setup([mirrored])
+        remote.step([mirrored], [0], 50)
+        local.step_many(50)
+        moved = (Sphere((0.3, 0.35, 0.5), 0.05, (0.0, -0.2, 0.0)),)
+        remote.set_obstacles([0], moved)
+        set_run_obstacles(local, moved)
+        remote.step([mirrored], [0], 100)
+        local.step_many(100)
+        np.testing.assert_array_equal(mirrored.kqp._v["obs"][0], moved[0].as_array())
+        np.testing.assert_array_equal(mirrored.q, local.q)
+        assert mirrored.kqp.min_distance == local.kqp.min_distance
+        unmoved = Experiment(cfg, panda)
+        unmoved.step_many(150)
+        assert abs(unmoved.kqp.min_distance - mirrored.kqp.min_distance) > 0.05  # the move mattered
+    finally:
+        remote.close()
