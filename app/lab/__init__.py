@@ -16,6 +16,9 @@ or on one base (overlay), with an error lens that magnifies the tracking error.
   plots.py     the uPlot charts (residual, tracking error, per-axis error, joints)
   readouts.py  labels, the scoreboard, tables, in-band joints
   scenario.py  the scenario dropdown (robots.scenarios, when present)
+  obstacles.py the obstacle set (ours): add / remove, drags and their velocity, the runs' update, clearance
+  obstacle_panel.py  the spheres with gizmos, the obstacle panel and the clearance tab (ours)
+  triads.py    orientation triads at the end effector and the target (ours)
   export.py    CSV / NPZ / PNG
   replay.py    the HTML replay: viser's recorded scene with the residual and tracking-error plots in sync
   errors.py    the lab's error log (tracebacks to stderr and the page)
