@@ -221,3 +221,36 @@ def test_remote_stepping_process_takes_the_drag():
         assert abs(unmoved.kqp.min_distance - mirrored.kqp.min_distance) > 0.05  # the move mattered
     finally:
         remote.close()
+
+
+def test_lab_goes_on_when_a_drag_makes_the_task_infeasible():
+    """Dragged onto the target path, a sphere makes the hard task infeasible: the lab keeps stepping
+    and pushing, and the readout says why (and what relaxes it)."""
+    pytest.importorskip("robots.tasks", reason="the obstacle rows of the TVQP (robots.tasks) are not in this tree")
+    import viser
+
+    from app.lab import Lab
+    from robots.control import ExperimentConfig
+    from tests.conftest import free_port
+
+    clock = FakeClock()
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        cfg = ExperimentConfig(model="qp", dt=1e-3, obstacles="0.3,0.45,0.5,0.05")
+        lab = Lab(server, cfg, ["qp"], playing=True, background_load=False, clock=clock, debounce=0.0)
+        for _ in range(3):
+            clock.t += 1 / 30
+            lab.update()
+        holder = lab.obstacles._balls[0][0][0]
+        w = lab.runs[0].exp.path.at(lab.sim_time + 0.2)[0]  # where the target is about to be
+        holder.position = tuple(w)
+        lab.obstacles._on_drag(0, holder)
+        pushes = lab.pushes
+        for _ in range(40):
+            clock.t += 1 / 30
+            lab.update()  # never raises
+        assert lab.pushes > pushes
+        text = lab.obstacles.md_clearance.content
+        assert "infeasible" in text and "task = soft" in text, text
+    finally:
+        server.stop()

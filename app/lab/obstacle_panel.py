@@ -169,11 +169,8 @@ class ObstaclePanel:
         if self.set.move_version != self.set.applied_move and not self.set.pending and s.runs:
             self.set.pending = True
             s.post("set_obstacles", self.set)
-        if now - self._last_readout >= 1.0 / READOUT_HZ:
-            self._last_readout = now
-            self._readout(t, pos)
-        elif self.set.move_version != self._readout_version and not s.playing:
-            self._last_readout = now  # paused, a drag: the readout follows it (no other frames come)
+        if now - self._last_readout >= 1.0 / READOUT_HZ or self.set.move_version != self._readout_version:
+            self._last_readout = now  # (a drag: at once, as no other frame may come while paused or stopped)
             self._readout(t, pos)
 
     def _readout(self, t: float, pos: np.ndarray) -> None:
