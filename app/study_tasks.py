@@ -30,7 +30,7 @@ from robots.loading import load_arm
 from solvers import EXACT_MODELS, TABLE1, get_spec
 
 STUDY_MODELS = TABLE1 + EXACT_MODELS
-OBSTACLES = "0.431,0.066,0.683,0.05;0.03,0.25,0.66,0.05@0,-0.015,0"
+OBSTACLES = "0.445,0.072,0.682,0.05;0.03,0.25,0.66,0.05@0,-0.015,0"
 SCENES = {"position": {}, "pose": {"track": "pose"},
           "pose+2obs": {"track": "pose", "obstacles": OBSTACLES},
           "pose+2obs soft": {"track": "pose", "obstacles": OBSTACLES, "task": "soft"}}

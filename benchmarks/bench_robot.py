@@ -84,7 +84,7 @@ def config(robot: str, model: str, task: str, **kw) -> ExperimentConfig:
 
 
 SCENES = {"position": {}, "pose": {"track": "pose"},
-          "obstacles3": {"obstacles": "0.431,0.066,0.683,0.05;0.6,0.4,0.9,0.04;0.5,-0.3,0.8,0.03@0,0.05,0"}}
+          "obstacles3": {"obstacles": "0.445,0.072,0.682,0.05;0.6,0.4,0.9,0.04;0.5,-0.3,0.8,0.03@0,0.05,0"}}
 
 
 def stats(rates) -> dict:

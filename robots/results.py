@@ -14,9 +14,10 @@ Summary keys beyond the tracking and residual figures (definitions, one home):
   task was not met within 1 mm (any task; for the soft task it is the lag the slack allows).
 * ``max_orientation_error_rad``: max_k ‖log3(R(q₀) R(q_k)ᵀ)‖, the end effector's orientation error from
   its start orientation (the pose task's held target; with ``track="position"``, the hand's drift).
-* ``min_obstacle_clearance_m``: min_k of the smallest distance between the arm's collision geometry
-  and any obstacle (None without obstacles); measured after the run (robots.tasks.measure), the same
-  for every model; negative: a penetration.
+* ``min_obstacle_clearance_m``: min_k of the smallest distance between the URDF's collision meshes
+  and any obstacle (coal, robots.collision.min_obstacle_clearance; None without obstacles), measured
+  after the run, the same for every model; ≤ 0: an overlap. ``min_capsule_clearance_m``: the same on
+  the capsules the obstacle rows use (they enclose the meshes, so it is ≤ the mesh figure).
 * ``guard_active_fraction``: the share of steps in which the guard changed the command;
   ``max_unguarded_qdot_rad_s``: max |x_k,i| of the controller's own command (before the guard).
 """
@@ -81,7 +82,8 @@ class ExperimentResult:
     qdot_bound: np.ndarray | None = None  # q̇_max per joint (None: config.qdot_max for every joint)
     robot_name: str = ""  # the arm's name (a URDF's file stem when config.urdf is set)
     orientation_error: np.ndarray | None = None  # (K+1,) ‖log3(R_d R(q_k)ᵀ)‖ [rad] (robots.tasks.measure)
-    clearance: np.ndarray | None = None  # (K+1,) min obstacle clearance [m] per sample (None: no obstacles)
+    clearance: np.ndarray | None = None  # (K+1,) min capsule–sphere distance [m] per sample (None: no obstacles)
+    mesh_clearance: float | None = None  # min distance obstacles ↔ the URDF's collision meshes (coal) [m]
 
     @classmethod
     def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> ExperimentResult:
@@ -91,10 +93,11 @@ class ExperimentResult:
         Rd = rob.ee_pose(ex.q0).rotation  # the pose task's held target R(q₀)
         ori = measure.orientation_errors(rob, rob.ee_frame_id, Rd, q)
         clear = measure.clearances(rob, ex.capsules, ex.spheres, t, q) if ex.spheres else None
+        mesh = measure.mesh_clearance(rob, ex.spheres, t, q) if ex.spheres else None
         return cls(ex.config, rob.source, ex.status, ex.message, t, q, qd, w, p, res, sig, ex.q0.copy(),
                    ex.q_lower.copy(), ex.q_upper.copy(), ex.k, wall, ex.kqp.xi1.copy(), ex.kqp.xi2.copy(),
                    tuple(rob.joint_names), ex.guard_steps, ex.max_unguarded_qdot,
-                   float(ex.limit_violation), ex.kqp.vmax.copy(), rob.name, ori, clear)
+                   float(ex.limit_violation), ex.kqp.vmax.copy(), rob.name, ori, clear, mesh)
 
     @property
     def valid(self) -> np.ndarray:
@@ -162,7 +165,8 @@ class ExperimentResult:
             "max_unguarded_qdot_rad_s": fl(self.max_unguarded_qdot),
             "guard_active_fraction": self.guard_steps / self.steps if self.steps else 0.0,
             "max_orientation_error_rad": _nanmax(self.orientation_error, v),
-            "min_obstacle_clearance_m": _nanmin(self.clearance, v),
+            "min_obstacle_clearance_m": self.mesh_clearance,
+            "min_capsule_clearance_m": _nanmin(self.clearance, v),
             "min_sigma_min_J": fl(np.nanmin(self.sigma_min)) if np.isfinite(self.sigma_min).any() else None,
             "steps": self.steps,
             "simulated_time_s": self.steps * cfg.dt,

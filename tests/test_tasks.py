@@ -131,13 +131,15 @@ def test_clearance_kept_static_and_moving(panda, obstacle):
     from robots.control import Experiment, ExperimentConfig
 
     # beside the wrist, in the way of its motion (3 cm clear at the start); one coming at it at 0.1 m/s
-    text = {"static": "0.431,0.066,0.683,0.05", "moving": "0.541,0.110,0.675,0.05@-0.093,-0.037,0.007"}[obstacle]
+    text = {"static": "0.445,0.072,0.682,0.05", "moving": "0.541,0.110,0.675,0.05@-0.093,-0.037,0.007"}[obstacle]
     base = ExperimentConfig(model="qp", duration=2.0, safety_distance=0.02)
     ex = Experiment(base.__class__(**{**base.__dict__, "obstacles": text}))
     r = ex.run()
     assert r.status == "done", r.message
     s = r.summary()
-    assert s["min_obstacle_clearance_m"] >= 0.02 - 1e-3, s["min_obstacle_clearance_m"]
+    # on the capsules the rows use, and on the URDF's meshes (coal; the capsules enclose them)
+    assert s["min_capsule_clearance_m"] >= 0.02 - 1e-3, s["min_capsule_clearance_m"]
+    assert s["min_obstacle_clearance_m"] >= s["min_capsule_clearance_m"] - 1e-9
     assert s["max_tracking_error_m"] < 1e-5  # the redundant arm clears it and still tracks
     # the same geometry measured along the run without the obstacle rows
     from robots.tasks import measure
@@ -154,13 +156,13 @@ def test_cli_flags_track_obstacle_safety_distance(capsys, monkeypatch):
 
     monkeypatch.setenv("TVQP_OFFLINE", "1")
     code = main(["--model", "qp", "--duration", "0.3", "--track", "pose", "--obstacles", "0.6,0.4,0.9,0.04",
-                 "--obstacle", "0.431,0.066,0.683,0.05", "--obstacle", "0.5,-0.3,0.8,0.03@0,0.05,0",
+                 "--obstacle", "0.445,0.072,0.682,0.05", "--obstacle", "0.5,-0.3,0.8,0.03@0,0.05,0",
                  "--safety-distance", "0.015", "--json"])
     s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert code == 0, s
     assert s["config"]["track"] == "pose" and s["config"]["safety_distance"] == 0.015
-    assert s["config"]["obstacles"] == "0.6,0.4,0.9,0.04;0.431,0.066,0.683,0.05;0.5,-0.3,0.8,0.03@0,0.05,0"
-    assert s["min_obstacle_clearance_m"] >= 0.015 - 1e-3
+    assert s["config"]["obstacles"] == "0.6,0.4,0.9,0.04;0.445,0.072,0.682,0.05;0.5,-0.3,0.8,0.03@0,0.05,0"
+    assert s["min_capsule_clearance_m"] >= 0.015 - 1e-3
     assert s["max_orientation_error_rad"] < 1e-6
 
 
@@ -176,7 +178,7 @@ def test_obstacle_on_the_path_is_refused_or_relaxed():
     assert any("obstacle 2" in w for w in ex.warnings)
     s = ex.run().summary()
     assert s["status"] == "done", s["message"]
-    assert s["min_obstacle_clearance_m"] >= 0.02 - 1e-3
+    assert s["min_capsule_clearance_m"] >= 0.02 - 1e-3
     assert s["task_lag_s"] > 0.5  # the hand goes round it (the soft task's slack), then catches up
 
 

@@ -6,8 +6,8 @@ the compiled rows the controller used), so the figure is the same for every mode
 * orientation error per sample: ‖log3(R_d R(q_k)ᵀ)‖ [rad] (``pin.log3``), R_d = R(q₀) (the pose
   task's held target; for ``track="position"`` it is the hand's drift from its start orientation);
 * clearance per sample: min over capsules and spheres of ‖c(t_k) − s‖ − R_o − r_k [m] (the
-  point–segment distance of robots.tasks.obstacles on the arm's capsules). With robots.collision
-  present, ``results`` uses its measurement on the URDF's collision meshes instead.
+  point–segment distance of robots.tasks.obstacles on the arm's capsules), and the minimum on the
+  URDF's collision meshes themselves (robots.collision, coal): the summary's ``min_obstacle_clearance_m``.
 """
 
 from __future__ import annotations
@@ -53,3 +53,13 @@ def clearances(robot, capsules, spheres, t: np.ndarray, q: np.ndarray) -> np.nda
         out = np.minimum(out, dist.min(axis=1))
     out[~ok] = np.nan
     return out
+
+
+def mesh_clearance(robot, spheres, t: np.ndarray, q: np.ndarray) -> float | None:
+    """min over the recorded samples of the obstacles' distance to the URDF's collision meshes [m] (coal)."""
+    from ..collision import min_obstacle_clearance
+
+    ok = np.all(np.isfinite(q), axis=1) & np.isfinite(t)
+    if not ok.any():
+        return None
+    return float(min_obstacle_clearance(robot, q[ok], spheres, t[ok]))

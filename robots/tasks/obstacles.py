@@ -47,7 +47,8 @@ def pack_capsules(capsules, model) -> np.ndarray:
     rows = []
     for j, a, b, r in capsules:
         jm = model.joints[int(j)]
-        rows.append([float(j), float(jm.idx_v + jm.nv), *np.asarray(a, float), *np.asarray(b, float), float(r)])
+        ncols = max(0, jm.idx_v + jm.nv) if int(j) > 0 else 0  # joint 0: the fixed base (no column moves it)
+        rows.append([float(j), float(ncols), *np.asarray(a, float), *np.asarray(b, float), float(r)])
     return np.array(rows, dtype=np.float64).reshape(-1, CAP_COLS)
 
 
@@ -152,7 +153,7 @@ STANDIN_RADIUS = 0.06  # m: the stand-in capsules' radius (a Panda link is ~0.06
 
 
 def standin_capsules(model, ee_frame_id: int | None = None) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
-    """A stand-in for robots.collision.arm_capsules (used only when that module is absent): one capsule per
+    """A crude stand-in for robots.collision.arm_capsules (tests of the rows' algebra only): one capsule per
     moving joint j, from its origin to the next joint's origin (in j's frame; the last joint: to the
     end-effector frame), radius STANDIN_RADIUS. It does NOT enclose the URDF meshes."""
     caps = []
@@ -169,16 +170,12 @@ def standin_capsules(model, ee_frame_id: int | None = None) -> list[tuple[int, n
 
 
 def arm_capsules_for(robot) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
-    """The arm's collision capsules as (joint id, a, b, radius) in the joint's frame: the geometry of
-    robots.collision (capsules that enclose the URDF collision meshes) when present, else the stand-in."""
-    import importlib
+    """The arm's collision capsules as (joint id, a, b, radius) in the joint's frame: robots.collision's
+    capsules, which enclose the URDF's collision meshes (joint 0: a link of the fixed base)."""
+    from ..collision import arm_capsules
 
-    try:  # the geometry work (issue 23): capsules enclosing the URDF meshes
-        collision = importlib.import_module("robots.collision")
-    except ModuleNotFoundError:
-        return standin_capsules(robot.model, robot.ee_frame_id)
     return [(int(c.joint), np.asarray(c.a, float), np.asarray(c.b, float), float(c.radius))
-            for c in collision.arm_capsules(robot)]
+            for c in arm_capsules(robot)]
 
 
 def check_path_clear(path, spheres, cfg, samples: int = 4000) -> list[str]:
