@@ -3,10 +3,11 @@
     python -m app.study_tasks [--out out/tasks] [--duration 10] [--models ...] [--set NAME=VALUE ...]
 
 At the §5 preset (Panda, heart, the defaults of :class:`robots.control.ExperimentConfig`) each model
-runs four scenes:
+runs five scenes:
 
 * ``position``   the paper's eq. (26)–(27) (the §5 accuracy every other scene is compared with);
 * ``pose``       track="pose": position and orientation (robots.tasks.pose);
+* ``position+2obs``  position with the two spheres below (3 task rows: 4 redundant joints);
 * ``pose+2obs``  pose with two spheres (robots.tasks.obstacles): one static beside the wrist, in the
                  way of its motion, and one coming at the elbow at 1.5 cm/s; hard task;
 * ``pose+2obs soft``  the same with the soft task (task="soft"), run for every model, so the table
@@ -32,10 +33,11 @@ from solvers import EXACT_MODELS, TABLE1, get_spec
 STUDY_MODELS = TABLE1 + EXACT_MODELS
 OBSTACLES = "0.445,0.072,0.682,0.05;0.03,0.25,0.66,0.05@0,-0.015,0"
 SCENES = {"position": {}, "pose": {"track": "pose"},
+          "position+2obs": {"obstacles": OBSTACLES},
           "pose+2obs": {"track": "pose", "obstacles": OBSTACLES},
           "pose+2obs soft": {"track": "pose", "obstacles": OBSTACLES, "task": "soft"}}
-KEYS = ("status", "max_tracking_error_m", "max_orientation_error_rad", "min_obstacle_clearance_m", "task_lag_s",
-        "steps_per_second", "message")
+KEYS = ("status", "max_tracking_error_m", "max_orientation_error_rad", "min_obstacle_clearance_m",
+        "min_capsule_clearance_m", "task_lag_s", "steps_per_second", "message")
 ACCURACY_FACTOR = 2.0  # a scene "keeps §5 accuracy" within this factor of the model's own position error
 
 

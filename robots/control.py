@@ -281,7 +281,7 @@ class Experiment:
         """The status of a failed model step (the stepper raised ``exc``)."""
         if self.config.model == "qp":
             self._fail("infeasible", f"{exc}; the path needs more than the joint-velocity bounds allow "
-                                     f"(too fast or out of reach)")
+                                     f"(too fast, out of reach, or blocked by an obstacle)")
         elif isinstance(exc, solvers.SingularMatrixError):
             self._fail("singular", str(exc))
         else:
