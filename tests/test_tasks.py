@@ -190,3 +190,32 @@ def test_bad_task_fields(bad, match):
     value = {"obstacle_gain": -1.0, "accel_max": float("nan"), "track": "orientation"}[bad]
     with pytest.raises(ValueError, match=match):
         ExperimentConfig(**{bad: value}).validate()
+
+
+def test_user_task_file_floor_limit(panda):
+    """The worked example of docs/TASKS.md: a user limit's rows (reference path), their derivatives against
+    central differences, and a qp run that keeps the hand above the floor while the free run goes below."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from examples.floor_limit import FloorLimit
+    from robots.control import Experiment, ExperimentConfig
+
+    floor = FloorLimit(z_min=0.47)
+    kqp = make_kqp(panda, user_tasks=(floor,))
+    assert kqp.dims == (7, 3, 15)
+    q, x, h = panda.q_home + 0.1, np.linspace(-0.4, 0.3, 7), 1e-6
+    _, der = _rows(kqp, q, x, 0.5)
+    plus, _ = _rows(kqp, q + h * x, x, 0.5 + h)
+    minus, _ = _rows(kqp, q - h * x, x, 0.5 - h)
+    for f in ("C", "d"):
+        fd = (plus[f][14:] - minus[f][14:]) / (2 * h)
+        assert np.abs(der[f][14:] - fd).max() <= 1e-6 * max(np.abs(fd).max(), 1e-3)
+    cfg = ExperimentConfig(model="qp", duration=1.0, target_offset=-0.03, kp=20.0, task="soft")  # target 3 cm down
+    ex = Experiment(cfg, tasks=[floor])
+    assert ex._fused is None  # a user task: the reference path
+    r = ex.run()
+    free = Experiment(cfg).run()
+    assert np.nanmin(free.p[:, 2]) < 0.47 - 0.01
+    assert np.nanmin(r.p[:, 2]) >= 0.47 - 1e-4
