@@ -219,3 +219,38 @@ def test_user_task_file_floor_limit(panda):
     free = Experiment(cfg).run()
     assert np.nanmin(free.p[:, 2]) < 0.47 - 0.01
     assert np.nanmin(r.p[:, 2]) >= 0.47 - 1e-4
+
+
+@pytest.mark.parametrize("model, integrator", [("qp", "euler"), ("sptc-an-foznn", "euler"), ("znn", "rk4")])
+def test_fused_equals_reference_with_every_task(model, integrator):
+    """pose + acceleration limit + a static and a moving obstacle: the fused step (compiled rows, Pinocchio's
+    Data read in place for every capsule's joint) gives the reference path's trajectory bit for bit."""
+    from robots.control import Experiment, ExperimentConfig
+
+    cfg = ExperimentConfig(model=model, integrator=integrator, duration=0.3, track="pose", accel_max=200.0,
+                           obstacles="0.445,0.072,0.682,0.05;0.541,0.110,0.675,0.05@-0.093,-0.037,0.007")
+    fused = Experiment(cfg)
+    assert fused._fused is not None
+    a = fused.run()
+    b = Experiment(cfg, fused=False).run()
+    assert a.status == b.status == "done"
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.qdot, b.qdot)
+    assert fused.kqp.dims == (7, 6, 28 + 2 * len(fused.capsules))
+
+
+def test_sweep_grid_takes_the_task_fields():
+    """track, obstacles ("|" between values: the text holds commas), safety_distance, obstacle_gain,
+    accel_max are grid axes; a config at its defaults keeps its hash (to_dict omits the new fields)."""
+    from app.sweep.grid import parse_values
+    from robots.control import ExperimentConfig
+
+    assert parse_values("track", "position,pose") == ["position", "pose"]
+    assert parse_values("obstacles", "0.4,0,0.6,0.05|0.5,0,0.6,0.05@0,0.1,0") == [
+        "0.4,0,0.6,0.05", "0.5,0,0.6,0.05@0,0.1,0"]
+    assert parse_values("safety_distance", "0.01,0.02") == [0.01, 0.02]
+    assert parse_values("obstacle_gain", "2,5") == [2.0, 5.0]
+    assert parse_values("accel_max", "none,50") == [None, 50.0]
+    d = ExperimentConfig().to_dict()
+    assert not {"track", "obstacles", "safety_distance", "obstacle_gain", "accel_max"} & set(d)
+    assert ExperimentConfig(track="pose", accel_max=50.0).to_dict()["accel_max"] == 50.0

@@ -8,6 +8,8 @@ value goes through the same str → value conversion as the generated CLI flags
   ``seed=0..19``               an inclusive integer range (integer fields only)
   ``dt=log:1e-5:1e-3:5``       n log-spaced values from lo to hi, both included (float fields only)
   ``t_c=lin:0.01:0.1:4``       n evenly spaced values (float fields only)
+  ``obstacles=0.4,0,0.6,0.05|0.5,0,0.6,0.05``   "|" between the values of a field whose text holds
+                               commas (obstacles, q0, locked, arm_joints, package_dir)
 
 The grid is the Cartesian product of the ``--grid`` axes in the order given (the last one varies
 fastest). Every configuration is validated (``ExperimentConfig.validate``) before any task starts;
@@ -37,6 +39,7 @@ from app.cli import field_converter
 from robots.control import ExperimentConfig
 
 FIELDS = {f.name: f for f in fields(ExperimentConfig)}
+COMMA_FIELDS = ("obstacles", "q0", "locked", "arm_joints", "package_dir")  # grid values separated by "|"
 
 
 def field_name(text: str) -> str:
@@ -117,8 +120,8 @@ def parse_values(name: str, text: str) -> list:
         if hi_i < lo_i:
             raise ValueError(f"{name}: empty grid: range {text!r} has B < A")
         values = [parse_value(name, str(i)) for i in range(lo_i, hi_i + 1)]
-    else:
-        items = [v for v in text.split(",")]
+    else:  # values holding commas themselves (obstacles "x,y,z,r;…") are separated by "|" instead
+        items = text.split("|") if name in COMMA_FIELDS else text.split(",")
         if any(not v.strip() for v in items):
             raise ValueError(f"{name}: empty value in {text!r}")
         values = [parse_value(name, v) for v in items]
