@@ -171,11 +171,13 @@ def standin_capsules(model, ee_frame_id: int | None = None) -> list[tuple[int, n
 
 def arm_capsules_for(robot) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
     """The arm's collision capsules as (joint id, a, b, radius) in the joint's frame: robots.collision's
-    capsules, which enclose the URDF's collision meshes (joint 0: a link of the fixed base)."""
+    capsules, which enclose the URDF's collision meshes, except those of the fixed base (joint 0): no
+    joint moves them, so their rows would hold no q̇ (a sphere near the base is refused up front,
+    robots.obstacles.check_base_clear; the coal clearance still measures the base's meshes)."""
     from ..collision import arm_capsules
 
     return [(int(c.joint), np.asarray(c.a, float), np.asarray(c.b, float), float(c.radius))
-            for c in arm_capsules(robot)]
+            for c in arm_capsules(robot) if int(c.joint) > 0]
 
 
 def check_path_clear(path, spheres, cfg, samples: int = 4000) -> list[str]:
