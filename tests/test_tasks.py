@@ -221,14 +221,22 @@ def test_user_task_file_floor_limit(panda):
     assert np.nanmin(r.p[:, 2]) >= 0.47 - 1e-4
 
 
-@pytest.mark.parametrize("model, integrator", [("qp", "euler"), ("sptc-an-foznn", "euler"), ("znn", "rk4")])
-def test_fused_equals_reference_with_every_task(model, integrator):
+NEAR = "0.445,0.072,0.682,0.05;0.541,0.110,0.675,0.05@-0.093,-0.037,0.007"  # rows that bind
+FAR = "0.6,0.4,0.9,0.04;0.5,-0.3,0.8,0.03@0,0.05,0"  # rows computed every step, not binding
+
+
+@pytest.mark.parametrize("model, integrator, track, obstacles", [
+    ("qp", "euler", "pose", NEAR), ("sptc-an-foznn", "euler", "position", NEAR),
+    ("sptc-an-foznn", "euler", "pose", FAR), ("znn", "rk4", "pose", FAR)])
+def test_fused_equals_reference_with_every_task(model, integrator, track, obstacles):
     """pose + acceleration limit + a static and a moving obstacle: the fused step (compiled rows, Pinocchio's
-    Data read in place for every capsule's joint) gives the reference path's trajectory bit for bit."""
+    Data read in place for every capsule's joint) gives the reference path's trajectory bit for bit.
+    (SPTC-AN-FOZNN on pose with the NEAR spheres diverges at t_c: 6 task rows and binding obstacle rows on
+    7 joints; the study app.study_tasks measures which networks need the soft task there.)"""
     from robots.control import Experiment, ExperimentConfig
 
-    cfg = ExperimentConfig(model=model, integrator=integrator, duration=0.3, track="pose", accel_max=200.0,
-                           obstacles="0.445,0.072,0.682,0.05;0.541,0.110,0.675,0.05@-0.093,-0.037,0.007")
+    cfg = ExperimentConfig(model=model, integrator=integrator, duration=0.3, track=track, accel_max=200.0,
+                           obstacles=obstacles)
     fused = Experiment(cfg)
     assert fused._fused is not None
     a = fused.run()
@@ -236,7 +244,7 @@ def test_fused_equals_reference_with_every_task(model, integrator):
     assert a.status == b.status == "done"
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.qdot, b.qdot)
-    assert fused.kqp.dims == (7, 6, 28 + 2 * len(fused.capsules))
+    assert fused.kqp.dims == (7, 6 if track == "pose" else 3, 28 + 2 * len(fused.capsules))
 
 
 def test_sweep_grid_takes_the_task_fields():
@@ -254,3 +262,20 @@ def test_sweep_grid_takes_the_task_fields():
     d = ExperimentConfig().to_dict()
     assert not {"track", "obstacles", "safety_distance", "obstacle_gain", "accel_max"} & set(d)
     assert ExperimentConfig(track="pose", accel_max=50.0).to_dict()["accel_max"] == 50.0
+
+
+def test_a_plugin_network_runs_every_task_fused():
+    """A network plugin (examples/my_znn.py) on pose + obstacles: compiled into the same fused step, and the
+    reference path's trajectory bit for bit."""
+    from pathlib import Path
+
+    from robots.control import Experiment, ExperimentConfig
+    from solvers.plugins import load
+
+    (net,) = load(str(Path(__file__).resolve().parents[1] / "examples" / "my_znn.py"))
+    cfg = ExperimentConfig(model=net.name, duration=0.2, track="pose", obstacles="0.445,0.072,0.682,0.05")
+    ex = Experiment(cfg)
+    assert ex._fused is not None
+    a, b = ex.run(), Experiment(cfg, fused=False).run()
+    assert a.status == "done"
+    np.testing.assert_array_equal(a.q, b.q)
