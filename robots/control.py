@@ -45,12 +45,12 @@ from solvers.exact import daqp_error
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig, is_waypoint_file
 from .fused_loop import SELF_CHECK_TOL, FusedLoop, self_check, supported
-from .kinematic_qp import KinematicQP
 from .loading import arm_key, load_arm
 from .paths import Path, make_path
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
 from .results import ExperimentResult
+from .tasks.scene import make_kqp, scene_obstacles
 from .waypoints import waypoint_path
 
 __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOINT_LIMIT_PRESETS",
@@ -88,7 +88,7 @@ class Experiment:
     ``KinematicQP.update`` and ``Stepper.step`` (tests check both give the same trajectory).
     """
 
-    def __init__(self, config: ExperimentConfig | None = None, robot=None, *, fused: bool = True):
+    def __init__(self, config: ExperimentConfig | None = None, robot=None, *, fused: bool = True, tasks=()):
         self.config = cfg = (config if config is not None else ExperimentConfig()).validate()
         if robot is None:
             robot = load_arm(cfg)
@@ -120,9 +120,9 @@ class Experiment:
             self.path = make_path(cfg.path, self.p0, self.period, cfg.heart_scale, scale=cfg.path_scale,
                                   offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
         qdot_max = velocity_bounds(cfg, robot)
-        self.kqp = KinematicQP(robot.model, robot.ee_frame_id, self.path, self.q0, self.q_lower, self.q_upper,
-                               qdot_max, cfg.iota, cfg.kappa1, cfg.kappa2, cfg.kp, cfg.limit_center,
-                               cfg.task, cfg.task_weight, self.data, extra=F.loop_size(n))
+        self.spheres, self.capsules = scene_obstacles(cfg, robot, self.path, self.warnings)
+        self.kqp = make_kqp(cfg, robot, self.path, self.q0, self.q0_config, (self.q_lower, self.q_upper), qdot_max,
+                            self.data, F.loop_size(n), self.capsules, self.spheres, tasks)
         sig0 = float(np.linalg.svd(self.kqp.jacobian(self.q0_config), compute_uv=False)[-1])
         if cfg.task == "hard" and sig0 < SINGULAR_START:
             raise ValueError(f"q0: the start pose is singular: σ_min(J(q0)) = {sig0:.3g} m/rad < "
@@ -156,7 +156,7 @@ class Experiment:
         # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
         self._rec: np.ndarray | None = None
         # the fused step assumes nq = nv: an arm with continuous joints takes the reference path
-        fusable = fused and supported(self.stepper) and robot.nq == n
+        fusable = fused and supported(self.stepper) and robot.nq == n and not tasks  # user tasks: Python rows
         self._fused = FusedLoop(self.kqp, self.stepper) if fusable else None
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:
@@ -281,7 +281,7 @@ class Experiment:
         """The status of a failed model step (the stepper raised ``exc``)."""
         if self.config.model == "qp":
             self._fail("infeasible", f"{exc}; the path needs more than the joint-velocity bounds allow "
-                                     f"(too fast or out of reach)")
+                                     f"(too fast, out of reach, or blocked by an obstacle)")
         elif isinstance(exc, solvers.SingularMatrixError):
             self._fail("singular", str(exc))
         else:

@@ -219,6 +219,9 @@ class RemoteStepper:
     def upload_status(self):
         """The upload check's result (passed, message, names) once it is done; None meanwhile."""
         return self._call(("upload_status",))
+    def set_obstacles(self, which: list[int], spheres) -> None:
+        """Runs ``which`` take the obstacle spheres ``spheres`` (Experiment.set_obstacles; a drag in the lab)."""
+        self._call(("obstacles", list(which), tuple(spheres)))
 
     def reset(self, exps: list[Experiment], which: list[int]) -> None:
         self._sync(exps, self._call(("reset", which)))
@@ -358,6 +361,12 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
                 reply = None
             elif op == "upload_status":
                 reply = checks.poll()
+            elif op == "obstacles":  # a dragged obstacle (app.lab.obstacles): the next step sees it
+                from .obstacles import set_run_obstacles
+
+                for i in msg[1]:
+                    set_run_obstacles(exps[i], msg[2])
+                reply = None
             elif op == "reset":
                 for i in msg[1]:
                     exps[i].reset()

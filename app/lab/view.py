@@ -26,10 +26,12 @@ from . import memory, readouts, replay
 from .downloads import LabDownloads
 from .errors import ErrorLog
 from .gui import LabGui
+from .obstacle_panel import ObstaclePanel
 from .plots import Plots
 from .push import LabPush
 from .scene import LabScene
 from .session import Session
+from .triads import Triads
 from .uploads import LabUploads
 
 REPLAY_DIR = Path("out") / "replays"  # under the working directory (as the studies' and sweeps' out/)
@@ -82,6 +84,8 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
         self._build_gui(self.base_config, models, speed, loop, layout or "row", lens)
         self.plots = Plots(server)
         self.plots.dock(server.gui)
+        self.obstacles = ObstaclePanel(self)  # ours (issue 23): spheres, gizmos, clearance
+        self.triads = Triads(server)
         self.session = Session(self._settings, clock=clock, offline=offline, speed=speed, loop=loop,
                                playing=playing, debounce=debounce, frame_hz=push_hz, step_budget=step_budget,
                                history_capacity=history_capacity, background_load=background_load,
@@ -102,7 +106,7 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
     # ------------------------------------------------------------------ settings
     def _settings(self) -> tuple[ExperimentConfig, list[str]]:
         """What the controls describe (called by the session when it applies)."""
-        cfg = self.controls.config(self.base_config)
+        cfg = self.obstacles.config(self.controls.config(self.base_config))
         if cfg.q0 is not None and self._q0_arm is not None and arm_key(cfg) != self._q0_arm:
             cfg = dataclasses.replace(cfg, q0=None)  # a pose is kept for its own arm only (app.lab.startpose)
         first = cfg.model
