@@ -29,7 +29,11 @@ TRACKS = ("position", "pose")  # the end-effector task (robots.tasks; pose: ours
 PLANTS = ("kinematic", "mujoco")  # what the command drives (robots.plant; mujoco: ours)
 # fields of ours that to_dict leaves out while they hold their default (a sweep row's config hash from
 # before they existed is unchanged)
-_OMIT_AT_DEFAULT = {"track": "position", "obstacles": None, "safety_distance": 0.02, "plant": "kinematic"}
+_OMIT_AT_DEFAULT = {"track": "position", "obstacles": None, "safety_distance": 0.02, "plant": "kinematic",
+                    "physics_substeps": 1, "servo_frequency": 20.0, "scene_obstacles": None}
+# the MuJoCo timestep h = dt / physics_substeps must lie in this range [s] (robots.plant, docs/PHYSICS.md)
+PHYSICS_TIMESTEP_RANGE = (1e-6, 5e-3)
+PHYSICS_SUBSTEPS_MAX = 1000
 
 
 def is_waypoint_file(path) -> bool:
@@ -186,6 +190,15 @@ class ExperimentConfig:
     plant: str = _f("kinematic", "the plant the command drives: kinematic = q ← q + dt·u (the paper's loop); "
                     "mujoco = a simulated arm with joint servos, gravity and contacts (ours)", PLANTS, ours=True,
                     ours_choices=("mujoco",), group="Beyond the paper")
+    physics_substeps: int = _f(1, "plant mujoco: MuJoCo steps per control step; MuJoCo's timestep is h = "
+                               "dt / physics_substeps, in [1e-6, 5e-3] s (ours; 1: h = dt = 1e-4 s, docs/PHYSICS.md)",
+                               lo=1, hi=PHYSICS_SUBSTEPS_MAX, step=1, ours=True, group="Beyond the paper")
+    servo_frequency: float = _f(20.0, "plant mujoco: the joint servos' natural frequency f [Hz]: kp = M_ii (2πf)², "
+                                "kv = 2 M_ii (2πf) from the joint-space inertia at q0 (ours; docs/PHYSICS.md)",
+                                lo=0.1, hi=1000.0, ours=True, group="Beyond the paper")
+    scene_obstacles: str | None = _f(None, "plant mujoco: spheres in the physics scene only, unknown to the "
+                                     "TVQP (ours; the format of obstacles): the arm may hit them (contacts)",
+                                     ours=True, group="Beyond the paper")
     # --- your own arm and path (ours; robots.arms, robots.waypoints, README "Your own arm and path")
     urdf: str | None = _f(None, "a URDF file of a fixed-base serial arm (ours): replaces robot; needs ee_frame",
                           ours=True, group="Your arm")
@@ -266,8 +279,19 @@ class ExperimentConfig:
             raise ValueError(f"track {self.track!r} is not built yet; valid: position")
         if self.obstacles:  # UNBUILT-OBSTACLES (the tasks work removes this line)
             raise ValueError("obstacles are parsed but not yet part of the TVQP; leave obstacles empty")
-        if self.plant != "kinematic":  # UNBUILT-PLANT (the physics work removes this line)
-            raise ValueError(f"plant {self.plant!r} is not built yet; valid: kinematic")
+        check_base_clear(parse_obstacles(self.scene_obstacles))
+        ns = self.physics_substeps
+        if isinstance(ns, bool) or not isinstance(ns, int) or not 1 <= ns <= PHYSICS_SUBSTEPS_MAX:
+            raise ValueError(f"physics_substeps must be an integer in [1, {PHYSICS_SUBSTEPS_MAX}], got {ns!r}")
+        sf = self.servo_frequency
+        if isinstance(sf, bool) or not (isinstance(sf, (int, float)) and 0.1 <= sf <= 1000.0):
+            raise ValueError(f"servo_frequency must be a number in [0.1, 1000] Hz, got {sf!r}")
+        if self.plant == "mujoco":
+            h, (lo, hi) = self.dt / ns, PHYSICS_TIMESTEP_RANGE
+            if not lo <= h <= hi:
+                raise ValueError(f"physics_substeps: MuJoCo's timestep dt / physics_substeps = {self.dt:g} / {ns} = "
+                                 f"{h:.3g} s lies outside [{lo:g}, {hi:g}] s; choose physics_substeps in "
+                                 f"[{max(1, math.ceil(self.dt / hi))}, {min(PHYSICS_SUBSTEPS_MAX, math.floor(self.dt / lo))}]")
         sd = self.safety_distance
         if isinstance(sd, bool) or not (isinstance(sd, (int, float)) and math.isfinite(sd) and sd >= 0):
             raise ValueError(f"safety_distance must be a finite number ≥ 0 [m], got {sd!r}")

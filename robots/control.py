@@ -44,10 +44,11 @@ from solvers.exact import daqp_error
 
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig, is_waypoint_file
-from .fused_loop import SELF_CHECK_TOL, FusedLoop, self_check, supported
+from .fused_loop import SELF_CHECK_TOL, STOP_PLANT, FusedLoop, self_check, supported
 from .kinematic_qp import KinematicQP
 from .loading import arm_key, load_arm
 from .paths import Path, make_path
+from .plant import make_plant
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
 from .results import ExperimentResult
@@ -161,6 +162,9 @@ class Experiment:
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:
             self._check_fused()
+        # the plant (robots.plant): None = kinematic, q ← q + dt·u (the paper); else a simulated arm
+        # advanced after every step, whose measured q replaces q (docs/PHYSICS.md)
+        self.plant = make_plant(self)
         self.reset()
 
     def _check_fused(self) -> None:
@@ -203,6 +207,8 @@ class Experiment:
         self.max_unguarded_qdot = 0.0
         self.status = "running"
         self.message = ""
+        if self.plant is not None:
+            self.plant.reset(self.q0)
         self.kqp.update(self.q_config, self.stepper.y[: self.n], 0.0, self.q)
         self.sigma_min = self.kqp.sigma_min
         if self.config.check_reach and self.reach_margin < 0:
@@ -339,7 +345,7 @@ class Experiment:
             return self.k - k0
         todo = int(n)
         while todo > 0 and self.status == "running":
-            taken, code, model_steps = fl.run(todo)
+            taken, code, model_steps = fl.run(todo) if self.plant is None else fl.run_plant(todo, self.plant)
             self.stepper.k += model_steps
             todo -= taken
             if code != F.GO:
@@ -367,6 +373,8 @@ class Experiment:
             self._fail("limit", self._limit_message())
         elif code == F.STOP_END:
             self._finish()
+        elif code == STOP_PLANT:
+            self._fail("diverged", self.plant.message if self.plant is not None else "the plant failed")
 
     def run(self, progress: bool = False) -> ExperimentResult:
         """Reset and run to T (or failure), recording every sample."""

@@ -15,7 +15,9 @@ import pinocchio as pin
 from numba import carray, farray, njit, types
 from numba.extending import intrinsic
 
-from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_SINGULAR_POSE, loop_blocks, qp_step
+from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_NONFINITE_Q, STOP_SINGULAR_POSE, loop_blocks, qp_step
+
+STOP_PLANT = 100  # (Python side only) the plant (robots.plant) failed after the step: the simulation diverged
 
 # The table of addresses (int64) the Python loop hands to the compiled step instead of its nine
 # arrays: numba's dispatch costs about 0.1 µs per array argument, so one array and an int cost
@@ -179,6 +181,72 @@ class FusedLoop:
                 if st._next_row is not None and not st._sampled:
                     nz.release(rows - used)  # rows reserved but not used go back
                 i += used
+        return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
+
+
+    def run_plant(self, n: int, plant) -> tuple[int, int, int]:
+        """:meth:`run` with a plant (robots.plant): after each step that applied u_k, the plant advances
+        and its measured q replaces q_{k+1} = q_k + dt·u_k in the loop state (STOP_PLANT: it failed).
+        The kinematic plant takes :meth:`run`, unchanged."""
+        compute, model, data = self._pin
+        rec = self.rec if self.rec is not None else self._no_rec
+        st = self.stepper
+        if st._noise_block is not self._block:
+            self.table = self._table()
+        t = self.table
+        nq = self.kqp.n
+        x = st.y[:nq]
+        ls = self.kqp.extra
+        blocks = loop_blocks(nq)
+        o = blocks["q"][0]
+        q = ls[o:o + nq]
+        o = blocks["qs"][0]
+        qs = ls[o:o + nq]
+        o = blocks["u"][0]
+        u = ls[o:o + nq]
+        advance = plant.advance
+        not_applied = (STOP_SINGULAR_POSE, STOP_MODEL, STOP_NONFINITE_Q)
+        code = GO
+        i = 0
+        if st._qp is not None:
+            st._qp.direct.bind(self.kqp.snap.H, self.kqp.snap.rho)
+            while i < n and code == GO:
+                compute(model, data, q, x)
+                code = qp_step_t(t, rec)
+                i += 1
+                if code not in not_applied and not advance(u, q):
+                    code = STOP_PLANT
+            return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
+        step_fn = self._robot_stage
+        stages = st.integrator.stages
+        nz, block = st.noise, st._noise_block
+        while i < n and code == GO:
+            if st._sampled:
+                k = int(ls[L_K])
+                block[0] = nz.sample(k * st.dt, k)
+                row0, rows, step = 0, 1, 0
+            elif st._next_row is not None:
+                row0, rows = nz.reserve(n - i)
+                step = 1
+            else:
+                row0, rows, step = 0, n - i, 0
+            used = 0
+            for j in range(rows):
+                compute(model, data, q, x)
+                code = step_fn(t, row0 + step * j, rec, 0)
+                s = 1
+                while code == NEXT_STAGE:
+                    compute(model, data, qs, x)
+                    code = step_fn(t, row0 + step * j, rec, s)
+                    s += 1
+                used += 1
+                if code not in not_applied and not advance(u, q):
+                    code = STOP_PLANT
+                if code != GO:
+                    break
+            if st._next_row is not None and not st._sampled:
+                nz.release(rows - used)
+            i += used
         return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
 
 

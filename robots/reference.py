@@ -83,6 +83,12 @@ def reference_step(ex: Experiment) -> None:
     if ex._rec is not None:
         ex._record(ex.k, ex._q_prev, ex.qdot)
     ex.k += 1
+    if ex.plant is not None:  # a simulated arm (robots.plant): q becomes what it measured
+        if not ex.plant.advance(ex.qdot, ex.q):
+            ex._fail("diverged", ex.plant.message)
+            return
+        if ex.q_config is not ex.q:
+            ex.q_config[:] = ex.robot.configuration(ex.q)
     if viol > ex.limit_violation:
         ex.limit_violation = viol
     err = ex.kqp.w - ex.kqp.p

@@ -12,6 +12,9 @@ Summary keys beyond the tracking and residual figures (definitions, one home):
   (q < ξ₁ or q > ξ₂) at some sample.
 * ``task_lag_s``: the time during which ‖w − f(q)‖ > ``TASK_LAG_TOLERANCE`` (1 mm), i.e. the
   task was not met within 1 mm (any task; for the soft task it is the lag the slack allows).
+* plant mujoco (robots.plant.mujoco_plant): ``servo_error_rad`` max |q_sim − q_cmd|, ``max_torque_ratio``
+  max |τ| / effort, ``contacts`` (control steps with a contact; ``contacts_obstacle``, ``contacts_self``),
+  ``velocity_clamp_steps``; the tracking figures are then those of the simulated arm, f(q_sim).
 * ``guard_active_fraction``: the share of steps in which the guard changed the command;
   ``max_unguarded_qdot_rad_s``: max |x_k,i| of the controller's own command (before the guard).
 """
@@ -63,13 +66,15 @@ class ExperimentResult:
     limit_violation: float = 0.0
     qdot_bound: np.ndarray | None = None  # q̇_max per joint (None: config.qdot_max for every joint)
     robot_name: str = ""  # the arm's name (a URDF's file stem when config.urdf is set)
+    plant_summary: dict | None = None  # the simulated arm's keys (robots.plant; None: the kinematic plant)
 
     @classmethod
     def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> ExperimentResult:
         return cls(ex.config, ex.robot.source, ex.status, ex.message, t, q, qd, w, p, res, sig, ex.q0.copy(),
                    ex.q_lower.copy(), ex.q_upper.copy(), ex.k, wall, ex.kqp.xi1.copy(), ex.kqp.xi2.copy(),
                    tuple(ex.robot.joint_names), ex.guard_steps, ex.max_unguarded_qdot,
-                   float(ex.limit_violation), ex.kqp.vmax.copy(), ex.robot.name)
+                   float(ex.limit_violation), ex.kqp.vmax.copy(), ex.robot.name,
+                   ex.plant.summary() if ex.plant is not None else None)
 
     @property
     def valid(self) -> np.ndarray:
@@ -111,7 +116,7 @@ class ExperimentResult:
             x = float(x)
             return x if math.isfinite(x) else None
 
-        return {
+        out = {
             "robot": self.robot_name or cfg.robot, "path": cfg.path, "model": cfg.solver_model,
             "task": cfg.task, "guard": cfg.guard,
             "status": self.status, "message": self.message,
@@ -144,3 +149,6 @@ class ExperimentResult:
             "robot_source": self.robot_source,
             "config": cfg.to_dict(),
         }
+        if self.plant_summary is not None:  # plant mujoco: the tracking figures above are the simulated arm's
+            out.update(self.plant_summary)
+        return out

@@ -1,0 +1,20 @@
+"""The plant: what the controller's joint-velocity command drives (ours beyond ``kinematic``).
+
+``kinematic`` (the default, the paper's loop): q_{k+1} = q_k + dt·u_k; no object, the control loop
+is today's, bit for bit. ``mujoco``: :class:`robots.plant.mujoco_plant.MujocoPlant`, a simulated arm
+(robots.plant.scene: the URDF's masses and inertias, joint servos, gravity, contacts) that the
+loop advances after every control step and whose measured q it reads back (docs/PHYSICS.md).
+"""
+
+from __future__ import annotations
+
+PLANT_DIVERGED = "the physics simulation diverged"
+
+
+def make_plant(ex):
+    """The plant of Experiment ``ex`` (None: kinematic)."""
+    if ex.config.plant == "kinematic":
+        return None
+    from .mujoco_plant import MujocoPlant
+
+    return MujocoPlant(ex)
