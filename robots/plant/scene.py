@@ -25,7 +25,9 @@ a URDF does not carry:
 * obstacles (robots.obstacles): one body per sphere (a mocap body, moved each control step along
   c(t) = c₀ + v t); its geom collides with the arm's geoms.
 * self-collision: the pairs disabled by the arm's SRDF where one ships next to the URDF
-  (``../srdf/NAME.srdf``), else the adjacent links (the same rigid group, or one moving joint apart).
+  (``../srdf/NAME.srdf``, or the one SRDF in ``../srdf``), else the adjacent links (the same rigid
+  group, or one moving joint apart); and in both cases the pairs already in contact at the start
+  pose (MoveIt's "Default" reason: meshes that overlap at rest are not a collision).
 """
 
 from __future__ import annotations
@@ -86,7 +88,9 @@ def find_srdf(urdf_path: str) -> str | None:
     for cand in (os.path.join(here, "..", "srdf", stem + ".srdf"), os.path.join(here, stem + ".srdf")):
         if os.path.isfile(cand):
             return os.path.abspath(cand)
-    return None
+    srdf_dir = os.path.join(here, "..", "srdf")  # e.g. talos_left_arm.urdf beside the whole robot's talos.srdf
+    found = sorted(f for f in os.listdir(srdf_dir) if f.endswith(".srdf")) if os.path.isdir(srdf_dir) else []
+    return os.path.abspath(os.path.join(srdf_dir, found[0])) if len(found) == 1 else None
 
 
 def srdf_disabled_pairs(path: str) -> list[tuple[str, str]]:
@@ -218,15 +222,31 @@ def build_scene(robot, obstacles=(), servo_frequency: float = 20.0, timestep: fl
     mii = np.diag(M)[dof_adr]  # includes the armature
     omega = 2.0 * math.pi * float(servo_frequency)
     kp, kv = mii * omega ** 2, 2.0 * SERVO_DAMPING * mii * omega
-    for i in range(n):
-        model.actuator_gainprm[act_pos[i], 0] = kp[i]
-        model.actuator_biasprm[act_pos[i], 1] = -kp[i]
-        model.actuator_gainprm[act_vel[i], 0] = kv[i]
-        model.actuator_biasprm[act_vel[i], 2] = -kv[i]
+    _set_gains(model, act_pos, act_vel, kp, kv)
+    # pairs touching at the start pose: excluded too (then recompiled once)
+    touching = sorted({tuple(sorted((model.body(model.geom_bodyid[c.geom1]).name,
+                                     model.body(model.geom_bodyid[c.geom2]).name)))
+                       for c in data.contact[:data.ncon] if c.dist <= 0.0})
+    touching = [(a, b) for a, b in touching if not (a.startswith("obstacle") or b.startswith("obstacle"))]
+    if touching:
+        for a, b in touching:
+            spec.add_exclude(bodyname1=a, bodyname2=b)
+        model = _compile(spec, warnings)
+        pairs = pairs + touching
+        _set_gains(model, act_pos, act_vel, kp, kv)
     mocap = np.array([model.body_mocapid[model.body(b).id] for b in obstacle_names], dtype=np.int64)
     geoms = frozenset(int(model.geom(f"obstacle{k}_geom").id) for k in range(len(obstacle_names)))
     return Scene(model, qpos_adr, dof_adr, act_pos, act_vel, effort, kp, kv, mocap, geoms, srdf, len(pairs),
                  warnings)
+
+
+def _set_gains(model, act_pos, act_vel, kp, kv) -> None:
+    """Position servo: force = kp (ctrl − q); velocity servo: force = kv (ctrl − q̇) (MuJoCo's affine gains)."""
+    for i in range(len(kp)):
+        model.actuator_gainprm[act_pos[i], 0] = kp[i]
+        model.actuator_biasprm[act_pos[i], 1] = -kp[i]
+        model.actuator_gainprm[act_vel[i], 0] = kv[i]
+        model.actuator_biasprm[act_vel[i], 2] = -kv[i]
 
 
 def _parents(d: str) -> list[str]:
@@ -257,9 +277,10 @@ def _replace_meshes(spec, bad: dict[str, str], warnings: list[str]) -> None:
             g.meshname = ""
     for mesh in list(spec.meshes):
         if mesh.name in bad:
-            warnings.append(f"plant mujoco: MuJoCo cannot read the mesh {bad[mesh.name]}; "
-                            f"a sphere of radius {FALLBACK_RADIUS} m stands for it")
             spec.delete(mesh)
+    what = "; ".join(bad.values())
+    warnings.append(f"plant mujoco: MuJoCo cannot read {len(bad)} mesh file(s): {what}; a sphere of radius "
+                    f"{FALLBACK_RADIUS} m stands for each")
 
 
 def _compile(spec, warnings: list[str]) -> mujoco.MjModel:
