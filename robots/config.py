@@ -289,9 +289,10 @@ class ExperimentConfig:
         if self.plant == "mujoco":
             h, (lo, hi) = self.dt / ns, PHYSICS_TIMESTEP_RANGE
             if not lo <= h <= hi:
+                first, last = max(1, math.ceil(self.dt / hi)), min(PHYSICS_SUBSTEPS_MAX, math.floor(self.dt / lo))
                 raise ValueError(f"physics_substeps: MuJoCo's timestep dt / physics_substeps = {self.dt:g} / {ns} = "
                                  f"{h:.3g} s lies outside [{lo:g}, {hi:g}] s; choose physics_substeps in "
-                                 f"[{max(1, math.ceil(self.dt / hi))}, {min(PHYSICS_SUBSTEPS_MAX, math.floor(self.dt / lo))}]")
+                                 f"[{first}, {last}]")
         sd = self.safety_distance
         if isinstance(sd, bool) or not (isinstance(sd, (int, float)) and math.isfinite(sd) and sd >= 0):
             raise ValueError(f"safety_distance must be a finite number ≥ 0 [m], got {sd!r}")

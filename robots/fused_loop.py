@@ -218,7 +218,6 @@ class FusedLoop:
                     code = STOP_PLANT
             return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
         step_fn = self._robot_stage
-        stages = st.integrator.stages
         nz, block = st.noise, st._noise_block
         while i < n and code == GO:
             if st._sampled:

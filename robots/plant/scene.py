@@ -108,9 +108,9 @@ def _move_body(body, jtype, axis, pos, value: float) -> None:
     """Fold a locked joint at ``value`` into its child body's frame (the joint is then deleted)."""
     quat = np.array(body.quat, dtype=float)
     bpos = np.array(body.pos, dtype=float)
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, quat)
-    rot = rot.reshape(3, 3)
+    flat = np.zeros(9)
+    mujoco.mju_quat2Mat(flat, quat)
+    rot = flat.reshape(3, 3)
     a = np.asarray(axis, dtype=float)
     a = a / np.linalg.norm(a)
     c = np.asarray(pos, dtype=float)
