@@ -111,6 +111,10 @@ def format_summary(s: dict) -> str:
         f"  min σ_min(J)             {g('min_sigma_min_J', ' m/rad')}",
         f"  steps                    {s['steps']} ({g('steps_per_second', ' steps/s', '.0f')})",
     ]
+    if s.get("plant") == "mujoco":  # robots.plant: the tracking figures above are the simulated arm's
+        lines += [f"  plant mujoco             servo error {g('servo_error_rad', ' rad')}, max |τ|/effort "
+                  f"{g('max_torque_ratio')}, contacts {s['contacts']} steps (obstacle {s['contacts_obstacle']}, "
+                  f"self {s['contacts_self']}), velocity clamp {s['velocity_clamp_steps']} steps"]
     return "\n".join(lines)
 
 

@@ -162,9 +162,7 @@ class Experiment:
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:
             self._check_fused()
-        # the plant (robots.plant): None = kinematic, q ← q + dt·u (the paper); else a simulated arm
-        # advanced after every step, whose measured q replaces q (docs/PHYSICS.md)
-        self.plant = make_plant(self)
+        self.plant = make_plant(self)  # robots.plant: None = kinematic (the paper); else a simulated arm
         self.reset()
 
     def _check_fused(self) -> None:
@@ -217,9 +215,7 @@ class Experiment:
                             f"arm's reach (from the shoulder); reduce its size (e.g. heart_scale, "
                             f"path_scale) or run into it with --no-check-reach")
 
-    @property
-    def t(self) -> float:
-        return self.k * self.config.dt
+    t = property(lambda self: self.k * self.config.dt, doc="t_k = k·dt [s]")
 
     @property
     def done(self) -> bool:
@@ -231,17 +227,10 @@ class Experiment:
         """True when step() will do nothing more (done or failed)."""
         return self.status != "running"
 
-    @property
-    def failed(self) -> bool:
-        return self.status in FAILED
+    failed = property(lambda self: self.status in FAILED, doc="the run ended with a failure status")
 
-    @property
-    def w(self) -> np.ndarray:
-        return self.kqp.w
-
-    @property
-    def p(self) -> np.ndarray:
-        return self.kqp.p
+    w = property(lambda self: self.kqp.w, doc="the target w(t_k) (3,)")
+    p = property(lambda self: self.kqp.p, doc="the end effector f(q_k) (3,)")
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -373,8 +362,8 @@ class Experiment:
             self._fail("limit", self._limit_message())
         elif code == F.STOP_END:
             self._finish()
-        elif code == STOP_PLANT:
-            self._fail("diverged", self.plant.message if self.plant is not None else "the plant failed")
+        elif code == STOP_PLANT and self.plant is not None:
+            self._fail("diverged", self.plant.message)
 
     def run(self, progress: bool = False) -> ExperimentResult:
         """Reset and run to T (or failure), recording every sample."""

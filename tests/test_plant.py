@@ -228,3 +228,31 @@ def test_locked_joint_stays_locked_at_its_value():
     right = d.xpos[m.body("panda_rightfinger").id]
     assert abs(np.linalg.norm(left - hand) - math.hypot(0.0584, 0.03)) < 1e-3
     assert abs(np.linalg.norm(right - hand) - 0.0584) < 1e-3  # finger 2 at locked_value 0
+
+
+def test_headless_cli_plant_flag(capsys):
+    import json
+
+    from app.headless import main
+
+    assert main(["--plant", "mujoco", "--duration", "0.02", "--physics-substeps", "2", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["status"] == "done" and s["plant"] == "mujoco" and s["physics_substeps"] == 2
+    assert s["physics_timestep_s"] == pytest.approx(5e-5)
+
+
+def test_sweep_rows_carry_the_plant_columns(tmp_path):
+    """A sweep with a plant axis: the plant's summary keys are columns, also when the first row is kinematic."""
+    from app.sweep.engine import run_task
+    from app.sweep.store import ResultStore
+    from robots.plant import SUMMARY_KEYS
+
+    spec = {"axes": {"plant": ["kinematic", "mujoco"]}, "fixed": {"duration": 0.02, "model": "qp"}, "scenario": None}
+    with ResultStore(tmp_path, spec) as store:
+        for plant in ("kinematic", "mujoco"):
+            store.add(run_task(ExperimentConfig(plant=plant, duration=0.02, model="qp").to_dict()))
+    header = (tmp_path / "results.csv").read_text().splitlines()[0].split(",")
+    assert set(SUMMARY_KEYS) <= set(header)
+    rows = store.rows
+    assert [r["status"] for r in rows] == ["done", "done"]
+    assert rows[0].get("servo_error_rad") is None and rows[1]["servo_error_rad"] > 0

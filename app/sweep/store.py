@@ -27,6 +27,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from robots.control import ExperimentConfig
+from robots.plant import SUMMARY_KEYS as PLANT_KEYS
 
 META = ("config_hash", "status", "message", "task_wall_time_s", "task_compile_s")
 CONFIG_COLUMNS = tuple(f.name for f in fields(ExperimentConfig))
@@ -148,6 +149,9 @@ class ResultStore:
             self.rows = read_csv_rows(self.csv_path)
         self.done = {r["config_hash"] for r in self.rows}
         self._columns: list[str] | None = None
+        # a sweep with the mujoco plant: its summary keys are columns even if the first row is kinematic
+        plants = [*spec.get("axes", {}).get("plant", []), spec.get("fixed", {}).get("plant")]
+        self._extra = PLANT_KEYS if "mujoco" in plants else ()
         if self.rows:
             with open(self.csv_path, newline="") as fh:
                 self._columns = next(csv.reader(fh))
@@ -164,7 +168,7 @@ class ResultStore:
         if self._writer is None:
             new = self._columns is None
             if new:
-                self._columns = list(row)
+                self._columns = list(row) + [k for k in self._extra if k not in row]
             self._fh = open(self.csv_path, "a", newline="")  # noqa: SIM115 — kept open for the sweep
             self._writer = csv.DictWriter(self._fh, fieldnames=self._columns, extrasaction="ignore")
             if new:

@@ -9,6 +9,9 @@ loop advances after every control step and whose measured q it reads back (docs/
 from __future__ import annotations
 
 PLANT_DIVERGED = "the physics simulation diverged"
+# the summary keys of a simulated plant (robots.plant.mujoco_plant.MujocoPlant.summary; a sweep's columns)
+SUMMARY_KEYS = ("plant", "servo_error_rad", "max_torque_ratio", "contacts", "contacts_obstacle", "contacts_self",
+                "velocity_clamp_steps", "physics_timestep_s", "physics_substeps", "self_collision_filter")
 
 
 def make_plant(ex):
