@@ -184,6 +184,18 @@ class RemoteStepper:
             taken, total = max(taken, k), total + k
         return taken, total
 
+    def set_params(self, i: int, prm: np.ndarray, config: ExperimentConfig) -> None:
+        """Run i's network parameter vector (and config) changed live (Session.set_model_args)."""
+        self._call(("params", int(i), np.asarray(prm, dtype=np.float64).copy(), config))
+
+    def upload(self, where: str, text: str) -> None:
+        """Start the check of an uploaded network file in the child (app.lab.netupload; a thread there)."""
+        self._call(("upload", where, text))
+
+    def upload_status(self):
+        """The upload check's result (passed, message, names) once it is done; None meanwhile."""
+        return self._call(("upload_status",))
+
     def reset(self, exps: list[Experiment], which: list[int]) -> None:
         self._sync(exps, self._call(("reset", which)))
 
@@ -302,9 +314,12 @@ def serve(conn, prewarm: tuple | None = None) -> None:
 
 
 def _serve(conn, ch: _Channel, robots: dict) -> None:
+    from .netupload import Checks
+
     exps: list[Experiment] = []
     views: list[tuple[np.ndarray, ...]] = []
     shm = None
+    checks = Checks()  # an uploaded network's compile and ẏ check, beside the stepping
 
     def write(i: int, error: str = ""):
         for mine, theirs in zip(_state_vectors(exps[i]), views[i], strict=True):
@@ -354,6 +369,17 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
                     except NUMERICAL as exc:  # this run stops (the parent logs it); the others go on
                         error = f"{type(exc).__name__}: {exc}"
                     reply.append(write(i, error))
+            elif op == "params":  # a live change of a network's own parameters (its kernel reads prm)
+                _, i, prm, config = msg
+                exps[i].stepper.prm[:] = prm
+                exps[i].stepper.params = config.model_params()
+                exps[i].config = config
+                reply = None
+            elif op == "upload":
+                checks.start(msg[1], msg[2])
+                reply = None
+            elif op == "upload_status":
+                reply = checks.poll()
             elif op == "reset":
                 for i in msg[1]:
                     exps[i].reset()
