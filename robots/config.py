@@ -189,7 +189,7 @@ class ExperimentConfig:
                                 "(ours; the velocity damper ḋ ≥ −ξ(d − d_s))", ours=True, group="Beyond the paper")
     plant: str = _f("kinematic", "the plant the command drives: kinematic = q ← q + dt·u (the paper's loop); "
                     "mujoco = a simulated arm with joint servos, gravity and contacts (ours)", PLANTS, ours=True,
-                    ours_choices=("mujoco",), group="Beyond the paper")
+                    ours_choices=("mujoco",), label="Plant", lab=True, group="Beyond the paper")
     physics_substeps: int = _f(1, "plant mujoco: MuJoCo steps per control step; MuJoCo's timestep is h = "
                                "dt / physics_substeps, in [1e-6, 5e-3] s (ours; 1: h = dt = 1e-4 s, docs/PHYSICS.md)",
                                lo=1, hi=PHYSICS_SUBSTEPS_MAX, step=1, ours=True, group="Beyond the paper")

@@ -53,8 +53,11 @@ class RemoteError(RuntimeError):
     """The stepping process failed or did not answer."""
 
 
-def _state_vectors(ex: Experiment) -> tuple[np.ndarray, np.ndarray]:
-    """The KinematicQP workspace (with the loop state in it) and the Stepper's workspace."""
+def _state_vectors(ex: Experiment) -> tuple[np.ndarray, ...]:
+    """The KinematicQP workspace (with the loop state in it) and the Stepper's workspace; with a simulated
+    plant (robots.plant) also its commanded pose q_cmd and its running statistics."""
+    if ex.plant is not None:
+        return ex.kqp.ws, ex.stepper._ws, ex.plant.q_cmd, ex.plant._stats
     return ex.kqp.ws, ex.stepper._ws
 
 

@@ -22,6 +22,7 @@ from .readouts import display_name, label_image, model_color, single_label_aspec
 PATH_COLOR = (40, 70, 200)
 TARGET_COLOR = (250, 190, 0)
 BAND_COLOR = (255, 170, 0)  # amber: a joint inside its eq. (27) band
+COMMAND_COLOR = (120, 200, 255)  # light blue: the commanded pose, a ghost over the simulated arm (plant mujoco)
 GREY = (150, 150, 150)
 FRAME_COLOR = (170, 170, 180)
 TRAIL_SEGMENTS = 300
@@ -75,6 +76,11 @@ class ArmView:
                                        opacity=0.75, visible=False, cast_shadow=False) for i in range(robot.nv)]
         self.skeleton = sc.add_line_segments(f"{r}/skeleton", polyline(np.zeros((1, 3)), robot.nv + 1),
                                              colors=GREY, thickness=5.0, thickness_units="screen", visible=False)
+        # plant mujoco (robots.plant): the commanded pose q_cmd as a ghost skeleton beside the simulated arm
+        self.command = sc.add_line_segments(f"{r}/command", polyline(np.zeros((1, 3)), robot.nv + 1),
+                                            colors=COMMAND_COLOR, thickness=3.0, thickness_units="screen",
+                                            visible=False)
+        self._command_data = robot.model.createData()
         self.lens_frame = sc.add_line_segments(f"{r}/lens/frame", polyline(np.zeros((1, 3)), 4),
                                                colors=FRAME_COLOR, thickness=1.5, thickness_units="screen")
         self.lens_ref = sc.add_line_segments(f"{r}/lens/path", polyline(np.zeros((1, 3))),
@@ -165,6 +171,18 @@ class ArmView:
             ok = np.all(np.isfinite(pts), axis=1)
             if ok.any():
                 self.lens_dot.position = tuple(float(v) for v in pts[ok][-1])
+
+    def show_command(self, q_cmd) -> None:
+        """The commanded pose (plant mujoco: the servos' set point) as a ghost skeleton; None hides it."""
+        if q_cmd is None or self.ghost or not np.all(np.isfinite(q_cmd)):
+            self.command.visible = False
+            return
+        model, data = self.robot.model, self._command_data
+        pin.framesForwardKinematics(model, data, self.robot.configuration(np.asarray(q_cmd, dtype=float)))
+        joints = [data.oMi[j].translation for j in range(1, model.njoints)]
+        self.command.points = polyline(np.vstack([*joints, data.oMf[self.robot.ee_frame_id].translation]),
+                                       self.robot.nv + 1)
+        self.command.visible = True
 
     def _show_bands(self, joints: np.ndarray, in_band) -> None:
         state = np.zeros(len(self.bands), dtype=bool) if in_band is None else np.asarray(in_band, dtype=bool)
