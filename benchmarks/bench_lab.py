@@ -45,7 +45,8 @@ def cpu_seconds() -> float:
         return t.user + t.system
 
 
-def measure(models: list[str], seconds: float, speed: str, layout: str = "row", dt: float | None = None) -> dict:
+def measure(models: list[str], seconds: float, speed: str, layout: str = "row", dt: float | None = None,
+            plant: str = "kinematic") -> dict:
     import viser
 
     from app.lab import LAB_DEFAULTS, Lab, LabLoop
@@ -58,6 +59,7 @@ def measure(models: list[str], seconds: float, speed: str, layout: str = "row", 
         config = ExperimentConfig(model=models[0], duration=1000.0, **LAB_DEFAULTS)
         if dt is not None:
             config = dataclasses.replace(config, dt=dt)
+        config = dataclasses.replace(config, plant=plant)
         lab = Lab(server, config, models, speed=speed, layout=layout, lens="auto")
         loop = LabLoop(lab)
         loop.start()
@@ -96,11 +98,12 @@ def main() -> None:
     ap.add_argument("--speeds", default="1×,max")
     ap.add_argument("--layout", default="row", choices=("row", "overlay"))
     ap.add_argument("--dt", type=float, default=None, help="Euler step [s] (default: the lab's, 1e-4)")
+    ap.add_argument("--plant", default="kinematic", choices=("kinematic", "mujoco"), help="robots.plant")
     args = ap.parse_args()
     results = []
     for conf in args.models.split(";"):
         for speed in args.speeds.split(","):
-            r = measure([m for m in conf.split(",") if m], args.seconds, speed, args.layout, args.dt)
+            r = measure([m for m in conf.split(",") if m], args.seconds, speed, args.layout, args.dt, args.plant)
             results.append(r)
             rtf = "n/a (restarted)" if r["real_time_factor"] is None else f"{r['real_time_factor']:.3f}"
             print(f"models={','.join(r['models']):28s} dt={r['dt']:g} speed={speed:4s}  push {r['push_hz']:5.1f} Hz  "

@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append((f"mujoco ×{sub}", model, ExperimentConfig(model=model, plant="mujoco",
                                                                    physics_substeps=int(sub))))
     exps = []
-    for plant, model, cfg in rows:
+    for _plant, _model, cfg in rows:
         ex = Experiment(cfg, robot)
         time_block(ex, min(ns.steps, 1000))  # warm-up
         exps.append(ex)

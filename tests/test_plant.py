@@ -256,3 +256,19 @@ def test_sweep_rows_carry_the_plant_columns(tmp_path):
     rows = store.rows
     assert [r["status"] for r in rows] == ["done", "done"]
     assert rows[0].get("servo_error_rad") is None and rows[1]["servo_error_rad"] > 0
+
+
+@pytest.mark.parametrize("model", ["sptc-an-foznn", "qp"])
+def test_mujoco_plant_fused_and_reference_paths_agree(panda, model):
+    """The fused step (FusedLoop.run_plant) and the reference step (robots.reference) drive the same plant
+    the same way: the same trajectory, bit for bit."""
+    cfg = ExperimentConfig(plant="mujoco", duration=0.05, model=model)
+    a, b = Experiment(cfg, panda).run(), Experiment(cfg, panda, fused=False).run()
+    assert a.status == b.status == "done"
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.p, b.p)
+
+
+def test_mujoco_plant_with_rk4(panda):
+    s = Experiment(ExperimentConfig(plant="mujoco", duration=0.05, integrator="rk4"), panda).run().summary()
+    assert s["status"] == "done" and s["max_tracking_error_m"] < 1e-4
