@@ -272,3 +272,8 @@ def test_mujoco_plant_fused_and_reference_paths_agree(panda, model):
 def test_mujoco_plant_with_rk4(panda):
     s = Experiment(ExperimentConfig(plant="mujoco", duration=0.05, integrator="rk4"), panda).run().summary()
     assert s["status"] == "done" and s["max_tracking_error_m"] < 1e-4
+
+
+def test_scene_obstacles_on_the_kinematic_plant_warn(panda):
+    ex = Experiment(replace(SHORT, scene_obstacles=ELBOW_OBSTACLE), panda)
+    assert ex.plant is None and any("no effect on the kinematic plant" in w for w in ex.warnings)

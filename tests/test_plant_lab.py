@@ -43,13 +43,13 @@ def test_remote_mirrors_the_plant(panda):
         remote.close()
 
 
-def _lab(port):
+def _lab(port, cfg=PHYS):
     import viser
 
     from app.lab import Lab
 
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-    return server, Lab(server, PHYS, MODELS, playing=False)
+    return server, Lab(server, cfg, MODELS, playing=False)
 
 
 def test_lab_draws_the_command_as_a_ghost():
@@ -86,7 +86,10 @@ def test_lab_physics_screenshot(tmp_path):
     from tests.conftest import free_port
 
     port = free_port()
-    server, lab = _lab(port)
+    # a sphere unknown to the TVQP pushes the elbow from t ≈ 1.8 s: the simulated arm leaves its commanded pose
+    from tests.test_plant import ELBOW_OBSTACLE
+
+    server, lab = _lab(port, ExperimentConfig(plant="mujoco", duration=10.0, scene_obstacles=ELBOW_OBSTACLE))
     loop = LabLoop(lab)
     loop.start()
     out = Path(os.environ.get("LAB_SCREENSHOT_DIR", tmp_path))
@@ -101,13 +104,18 @@ def test_lab_physics_screenshot(tmp_path):
             while time.monotonic() < end and lab.sim_time <= 0.0:  # the stepping process is up
                 lab.session.single_step(2000)
                 time.sleep(1.0)
-            lab.session.single_step(20000)
-            while time.monotonic() < end and lab.runs[0].exp.k < 20000:
+            lab.session.single_step(21000 - lab.runs[0].exp.k)  # t = 2.1 s: pushed, before the abort at 2.28 s
+            while time.monotonic() < end and lab.runs[0].exp.k < 21000:
                 time.sleep(0.5)
-            assert lab.runs[0].exp.k >= 20000 and all(a.command.visible for a in lab.scene.arms)
+            assert lab.runs[0].exp.k >= 21000 and all(a.command.visible for a in lab.scene.arms)
+            assert all(a.obstacles[0].visible for a in lab.scene.arms)
+            assert lab.runs[0].exp.plant.servo_error > 1e-3  # pushed: the ghost stands apart from the arm
+            notice = page.locator(".mantine-Notification-closeButton")  # the "Software WebGL" notice
+            for i in range(notice.count()):
+                notice.nth(i).click()
             assert page.get_by_text("Plant", exact=True).count() >= 1  # the plant dropdown
             time.sleep(3.0)
-            page.screenshot(path=str(out / "screenshot-physics.png"))
+            page.screenshot(path=str(out / "screenshot-physics.png"), timeout=300_000)
             browser.close()
     finally:
         loop.stop()

@@ -125,8 +125,7 @@ class LabPush:
             k = shared if overlay else self.lens_gain(view, j)
             arm.set_grey(not run.active)
             arm.show(run.exp.q, run.exp.w, view["p"][:, j], view["w"], k, readouts.in_band(run.exp))
-            plant = getattr(run.exp, "plant", None)  # mujoco: the simulated arm solid, the command a ghost
-            arm.show_command(plant.q_cmd if plant is not None else None)
+            arm.show_plant(getattr(run.exp, "plant", None), run.exp.t)  # mujoco: the command a ghost, the spheres
             if labels and (j == 0 or not overlay):
                 arm.set_label(readouts.label_lines(s.runs if overlay else [run], k))
         if labels:

@@ -22,7 +22,8 @@ from .readouts import display_name, label_image, model_color, single_label_aspec
 PATH_COLOR = (40, 70, 200)
 TARGET_COLOR = (250, 190, 0)
 BAND_COLOR = (255, 170, 0)  # amber: a joint inside its eq. (27) band
-COMMAND_COLOR = (120, 200, 255)  # light blue: the commanded pose, a ghost over the simulated arm (plant mujoco)
+COMMAND_COLOR = (30, 110, 255)  # blue: the commanded pose, a ghost over the simulated arm (plant mujoco)
+OBSTACLE_COLOR = (220, 60, 40)
 GREY = (150, 150, 150)
 FRAME_COLOR = (170, 170, 180)
 TRAIL_SEGMENTS = 300
@@ -78,9 +79,10 @@ class ArmView:
                                              colors=GREY, thickness=5.0, thickness_units="screen", visible=False)
         # plant mujoco (robots.plant): the commanded pose q_cmd as a ghost skeleton beside the simulated arm
         self.command = sc.add_line_segments(f"{r}/command", polyline(np.zeros((1, 3)), robot.nv + 1),
-                                            colors=COMMAND_COLOR, thickness=3.0, thickness_units="screen",
+                                            colors=COMMAND_COLOR, thickness=6.0, thickness_units="screen",
                                             visible=False)
         self._command_data = robot.model.createData()
+        self.obstacles: list = []  # the physics scene's spheres (plant mujoco), made on first use
         self.lens_frame = sc.add_line_segments(f"{r}/lens/frame", polyline(np.zeros((1, 3)), 4),
                                                colors=FRAME_COLOR, thickness=1.5, thickness_units="screen")
         self.lens_ref = sc.add_line_segments(f"{r}/lens/path", polyline(np.zeros((1, 3))),
@@ -172,8 +174,23 @@ class ArmView:
             if ok.any():
                 self.lens_dot.position = tuple(float(v) for v in pts[ok][-1])
 
+    def show_plant(self, plant, t: float) -> None:
+        """Plant mujoco (robots.plant): the commanded pose q_cmd (the servos' set point) as a ghost skeleton
+        and the physics scene's spheres at time t; None (the kinematic plant) hides them."""
+        spheres = () if plant is None else plant.spheres
+        while len(self.obstacles) < len(spheres):
+            i, sph = len(self.obstacles), spheres[len(self.obstacles)]
+            self.obstacles.append(self.server.scene.add_icosphere(
+                f"/arms/a{self.index}/obstacle{i}", radius=float(sph.radius), color=OBSTACLE_COLOR, opacity=0.6,
+                subdivisions=3, cast_shadow=False))
+        for i, h in enumerate(self.obstacles):
+            h.visible = i < len(spheres) and not self.ghost
+            if h.visible:
+                h.position = tuple(float(v) for v in spheres[i].center_at(t))
+        self.show_command(None if plant is None else plant.q_cmd)
+
     def show_command(self, q_cmd) -> None:
-        """The commanded pose (plant mujoco: the servos' set point) as a ghost skeleton; None hides it."""
+        """The commanded pose as a ghost skeleton; None hides it."""
         if q_cmd is None or self.ghost or not np.all(np.isfinite(q_cmd)):
             self.command.visible = False
             return

@@ -17,6 +17,9 @@ SUMMARY_KEYS = ("plant", "servo_error_rad", "max_torque_ratio", "contacts", "con
 def make_plant(ex):
     """The plant of Experiment ``ex`` (None: kinematic)."""
     if ex.config.plant == "kinematic":
+        if ex.config.scene_obstacles:
+            ex.warnings.append("scene_obstacles are spheres of the physics scene: they have no effect on the "
+                               "kinematic plant (use --plant mujoco)")
         return None
     from .mujoco_plant import MujocoPlant
 
