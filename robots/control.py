@@ -44,9 +44,10 @@ from solvers.exact import daqp_error
 
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig, is_waypoint_file
-from .fused_loop import SELF_CHECK_TOL, FusedLoop, self_check, supported
+from .fused_loop import SELF_CHECK_TOL, STOP_PLANT, FusedLoop, self_check, supported
 from .loading import arm_key, load_arm
 from .paths import Path, make_path
+from .plant import make_plant
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
 from .results import ExperimentResult
@@ -161,6 +162,7 @@ class Experiment:
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:
             self._check_fused()
+        self.plant = make_plant(self)  # robots.plant: None = kinematic (the paper); else a simulated arm
         self.reset()
 
     def _check_fused(self) -> None:
@@ -203,6 +205,8 @@ class Experiment:
         self.max_unguarded_qdot = 0.0
         self.status = "running"
         self.message = ""
+        if self.plant is not None:
+            self.plant.reset(self.q0)
         self.kqp.update(self.q_config, self.stepper.y[: self.n], 0.0, self.q)
         self.sigma_min = self.kqp.sigma_min
         if self.config.check_reach and self.reach_margin < 0:
@@ -211,9 +215,7 @@ class Experiment:
                             f"arm's reach (from the shoulder); reduce its size (e.g. heart_scale, "
                             f"path_scale) or run into it with --no-check-reach")
 
-    @property
-    def t(self) -> float:
-        return self.k * self.config.dt
+    t = property(lambda self: self.k * self.config.dt, doc="t_k = k·dt [s]")
 
     @property
     def done(self) -> bool:
@@ -225,17 +227,10 @@ class Experiment:
         """True when step() will do nothing more (done or failed)."""
         return self.status != "running"
 
-    @property
-    def failed(self) -> bool:
-        return self.status in FAILED
+    failed = property(lambda self: self.status in FAILED, doc="the run ended with a failure status")
 
-    @property
-    def w(self) -> np.ndarray:
-        return self.kqp.w
-
-    @property
-    def p(self) -> np.ndarray:
-        return self.kqp.p
+    w = property(lambda self: self.kqp.w, doc="the target w(t_k) (3,)")
+    p = property(lambda self: self.kqp.p, doc="the end effector f(q_k) (3,)")
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -339,7 +334,7 @@ class Experiment:
             return self.k - k0
         todo = int(n)
         while todo > 0 and self.status == "running":
-            taken, code, model_steps = fl.run(todo)
+            taken, code, model_steps = fl.run(todo) if self.plant is None else fl.run_plant(todo, self.plant)
             self.stepper.k += model_steps
             todo -= taken
             if code != F.GO:
@@ -367,6 +362,8 @@ class Experiment:
             self._fail("limit", self._limit_message())
         elif code == F.STOP_END:
             self._finish()
+        elif code == STOP_PLANT and self.plant is not None:
+            self._fail("diverged", self.plant.message)
 
     def run(self, progress: bool = False) -> ExperimentResult:
         """Reset and run to T (or failure), recording every sample."""

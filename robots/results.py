@@ -18,6 +18,9 @@ Summary keys beyond the tracking and residual figures (definitions, one home):
   and any obstacle (coal, robots.collision.min_obstacle_clearance; None without obstacles), measured
   after the run, the same for every model; ≤ 0: an overlap. ``min_capsule_clearance_m``: the same on
   the capsules the obstacle rows use (they enclose the meshes, so it is ≤ the mesh figure).
+* plant mujoco (robots.plant.mujoco_plant): ``servo_error_rad`` max |q_sim − q_cmd|, ``max_torque_ratio``
+  max |τ| / effort, ``contacts`` (control steps with a contact; ``contacts_obstacle``, ``contacts_self``),
+  ``velocity_clamp_steps``; the tracking figures are then those of the simulated arm, f(q_sim).
 * ``guard_active_fraction``: the share of steps in which the guard changed the command;
   ``max_unguarded_qdot_rad_s``: max |x_k,i| of the controller's own command (before the guard).
 """
@@ -84,6 +87,7 @@ class ExperimentResult:
     orientation_error: np.ndarray | None = None  # (K+1,) ‖log3(R_d R(q_k)ᵀ)‖ [rad] (robots.tasks.measure)
     clearance: np.ndarray | None = None  # (K+1,) min capsule–sphere distance [m] per sample (None: no obstacles)
     mesh_clearance: float | None = None  # min distance obstacles ↔ the URDF's collision meshes (coal) [m]
+    plant_summary: dict | None = None  # the simulated arm's keys (robots.plant; None: the kinematic plant)
 
     @classmethod
     def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> ExperimentResult:
@@ -97,7 +101,8 @@ class ExperimentResult:
         return cls(ex.config, rob.source, ex.status, ex.message, t, q, qd, w, p, res, sig, ex.q0.copy(),
                    ex.q_lower.copy(), ex.q_upper.copy(), ex.k, wall, ex.kqp.xi1.copy(), ex.kqp.xi2.copy(),
                    tuple(rob.joint_names), ex.guard_steps, ex.max_unguarded_qdot,
-                   float(ex.limit_violation), ex.kqp.vmax.copy(), rob.name, ori, clear, mesh)
+                   float(ex.limit_violation), ex.kqp.vmax.copy(), rob.name, ori, clear, mesh,
+                   ex.plant.summary() if ex.plant is not None else None)
 
     @property
     def valid(self) -> np.ndarray:
@@ -139,7 +144,7 @@ class ExperimentResult:
             x = float(x)
             return x if math.isfinite(x) else None
 
-        return {
+        out = {
             "robot": self.robot_name or cfg.robot, "path": cfg.path, "model": cfg.solver_model,
             "task": cfg.task, "guard": cfg.guard,
             "status": self.status, "message": self.message,
@@ -175,3 +180,6 @@ class ExperimentResult:
             "robot_source": self.robot_source,
             "config": cfg.to_dict(),
         }
+        if self.plant_summary is not None:  # plant mujoco: the tracking figures above are the simulated arm's
+            out.update(self.plant_summary)
+        return out

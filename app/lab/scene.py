@@ -22,6 +22,8 @@ from .readouts import display_name, label_image, model_color, single_label_aspec
 PATH_COLOR = (40, 70, 200)
 TARGET_COLOR = (250, 190, 0)
 BAND_COLOR = (255, 170, 0)  # amber: a joint inside its eq. (27) band
+COMMAND_COLOR = (30, 110, 255)  # blue: the commanded pose, a ghost over the simulated arm (plant mujoco)
+OBSTACLE_COLOR = (220, 60, 40)
 GREY = (150, 150, 150)
 FRAME_COLOR = (170, 170, 180)
 TRAIL_SEGMENTS = 300
@@ -75,6 +77,12 @@ class ArmView:
                                        opacity=0.75, visible=False, cast_shadow=False) for i in range(robot.nv)]
         self.skeleton = sc.add_line_segments(f"{r}/skeleton", polyline(np.zeros((1, 3)), robot.nv + 1),
                                              colors=GREY, thickness=5.0, thickness_units="screen", visible=False)
+        # plant mujoco (robots.plant): the commanded pose q_cmd as a ghost skeleton beside the simulated arm
+        self.command = sc.add_line_segments(f"{r}/command", polyline(np.zeros((1, 3)), robot.nv + 1),
+                                            colors=COMMAND_COLOR, thickness=6.0, thickness_units="screen",
+                                            visible=False)
+        self._command_data = robot.model.createData()
+        self.obstacles: list = []  # the physics scene's spheres (plant mujoco), made on first use
         self.lens_frame = sc.add_line_segments(f"{r}/lens/frame", polyline(np.zeros((1, 3)), 4),
                                                colors=FRAME_COLOR, thickness=1.5, thickness_units="screen")
         self.lens_ref = sc.add_line_segments(f"{r}/lens/path", polyline(np.zeros((1, 3))),
@@ -165,6 +173,33 @@ class ArmView:
             ok = np.all(np.isfinite(pts), axis=1)
             if ok.any():
                 self.lens_dot.position = tuple(float(v) for v in pts[ok][-1])
+
+    def show_plant(self, plant, t: float) -> None:
+        """Plant mujoco (robots.plant): the commanded pose q_cmd (the servos' set point) as a ghost skeleton
+        and the physics scene's spheres at time t; None (the kinematic plant) hides them."""
+        spheres = () if plant is None else plant.spheres
+        while len(self.obstacles) < len(spheres):
+            i, sph = len(self.obstacles), spheres[len(self.obstacles)]
+            self.obstacles.append(self.server.scene.add_icosphere(
+                f"/arms/a{self.index}/obstacle{i}", radius=float(sph.radius), color=OBSTACLE_COLOR, opacity=0.6,
+                subdivisions=3, cast_shadow=False))
+        for i, h in enumerate(self.obstacles):
+            h.visible = i < len(spheres) and not self.ghost
+            if h.visible:
+                h.position = tuple(float(v) for v in spheres[i].center_at(t))
+        self.show_command(None if plant is None else plant.q_cmd)
+
+    def show_command(self, q_cmd) -> None:
+        """The commanded pose as a ghost skeleton; None hides it."""
+        if q_cmd is None or self.ghost or not np.all(np.isfinite(q_cmd)):
+            self.command.visible = False
+            return
+        model, data = self.robot.model, self._command_data
+        pin.framesForwardKinematics(model, data, self.robot.configuration(np.asarray(q_cmd, dtype=float)))
+        joints = [data.oMi[j].translation for j in range(1, model.njoints)]
+        self.command.points = polyline(np.vstack([*joints, data.oMf[self.robot.ee_frame_id].translation]),
+                                       self.robot.nv + 1)
+        self.command.visible = True
 
     def _show_bands(self, joints: np.ndarray, in_band) -> None:
         state = np.zeros(len(self.bands), dtype=bool) if in_band is None else np.asarray(in_band, dtype=bool)
