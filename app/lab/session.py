@@ -193,7 +193,11 @@ class Session(RobotLoads, Stepping, SessionUploads):
         if not limit or self.upload_busy or getattr(self.remote, "growth", 0) <= limit:
             return
         grown = self.remote.growth
-        self.remote = self.remote.fresh()
+        try:
+            self.remote = self.remote.fresh()
+        except OSError as exc:  # no new process: keep the one we have
+            self.log.error("step", exc)
+            return
         self.recycled += 1
         startup_log.info("replaced the stepping process (it had grown %.0f MB since its first runs)", grown / 1e6)
 
