@@ -198,3 +198,34 @@ def test_problem_switch_from_the_robot_page_to_eq25_and_back_to_robot_settings()
         loop.join(5.0)
     finally:
         server.stop()
+
+
+def test_a_networks_own_parameter_applies_live_on_the_eq25_page():
+    """The eq. (25) page's network parameters (app.lab.netparams): the start value reaches the kernel's
+    prm; a live change is written into prm without a restart; the header lists name=value."""
+    import viser
+
+    from app.lab.eq25_view import Eq25Lab
+    from tests.conftest import free_port
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        cfg = s4(model="znn", activation="sign-bi-power", model_args=(("r", 0.3),))
+        lab = Eq25Lab(server, cfg, ["znn", "sptc-nt-znn"], playing=False)
+        s = lab.session
+        run = s.runs.runs[0]
+        assert run.stepper.prm[1] == 0.3 and ("znn", "r") in lab.netparams.handles
+        s.single_step(100)
+        for _ in range(200):  # the steps the frame budget does not cover are taken at the next frames
+            s.advance()
+        assert s.runs.k == 100
+        h = lab.netparams.handles[("znn", "r")][0]
+        h.value = 0.6  # as a browser's value does (the guard's callback, then on_change)
+        s.advance()
+        assert run.stepper.prm[1] == 0.6 and s.runs.k == 100 and s.run_id == 1  # live: no restart
+        lab.push(force=True)
+        assert "znn: gamma=2 (shared) · r=0.6" in lab.md_status.content and "set live" in lab.md_status.content
+        h.value = 7.0  # outside [0, 1]: refused and reverted
+        assert h.value == 0.6 and lab.controls.guard.count >= 1
+    finally:
+        server.stop()

@@ -19,6 +19,7 @@ defaults differ (the paper's "Paper preset (§4)").
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -59,6 +60,11 @@ class Eq25Run:
         return self.status == "running"
 
     @property
+    def exp(self) -> Eq25Run:
+        """(The robot run's interface that app.lab.netparams reads: ``exp.config``, ``exp.stepper``.)"""
+        return self
+
+    @property
     def x(self) -> np.ndarray:
         """x_k of the last step (NaN once the run failed)."""
         return self.stepper.applied[: self.n] if self.status in ("running", "done") else np.full(self.n, np.nan)
@@ -74,7 +80,9 @@ class Eq25Run:
 class Eq25Runs:
     """The networks of one setting on eq. (25), in lock-step, with their history (see the module docstring)."""
 
-    def __init__(self, config: ExperimentConfig, models: list[str], history_capacity: int = 20000):
+    def __init__(self, config: ExperimentConfig, models: list[str], history_capacity: int = 20000,
+                 args: dict[str, tuple] | None = None):
+        """``args``: {model: model_args}, each network's own declared parameters (app.lab.netparams)."""
         if not models:
             raise ValueError("select at least one model")
         self.config = cfg = config.validate()
@@ -83,7 +91,9 @@ class Eq25Runs:
         self.problem = solvers.paper_eq25()
         self.dims = self.problem.dims
         self.models = list(dict.fromkeys(models))
-        self.runs = [Eq25Run(cfg.for_model(m), self.dims) for m in self.models]
+        args = args or {}
+        self.runs = [Eq25Run(dataclasses.replace(cfg.for_model(m), model_args=args[m]).validate() if m in args
+                             else cfg.for_model(m), self.dims) for m in self.models]
         self.steps = int(round(cfg.duration / cfg.dt))  # samples k = 0 … steps (simulate's grid)
         self.sample_every = max(1, int(round(1.0 / (SAMPLES_PER_SECOND * cfg.dt))))
         self.history = History(self.models, nq=self.dims[0], capacity=history_capacity)

@@ -25,7 +25,7 @@ from .errors import ErrorLog
 from .session import SPEEDS
 
 Source = Callable[[], tuple[ExperimentConfig, list[str]]]
-COMMANDS = ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop")
+COMMANDS = ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop", "set_model_args")
 
 
 class Eq25Session:
@@ -50,6 +50,9 @@ class Eq25Session:
         self.warning = ""
         self.compiling = ""  # while the first step loads the kernels (the status line's text)
         self.last_change: dict = {}
+        self.args_source: Callable[[], dict[str, tuple]] | None = None  # the networks' own parameters (netparams)
+        self.live_changes: dict[str, str] = {}  # model → "beta=2 set live at t = 3.2 s" (the header)
+        self._args: dict[str, tuple] = {}
         self.offline = True  # (Worker's interface; nothing is loaded)
         self.worker = None  # app.lab.worker.Worker while the stepping thread runs
         self.remote = None
@@ -112,6 +115,42 @@ class Eq25Session:
         self.playing = False
         self._single += int(n)
 
+    def set_model_args(self, model: str, args: tuple) -> None:
+        """A network's own parameters changed live (app.lab.netparams): written into its Stepper's
+        parameter vector ``prm`` (no recompile), the run goes on; a refused value warns and changes
+        nothing; a vector of another size starts a new run (as the robot page's Session)."""
+        from solvers.models import resolve
+
+        args = tuple(sorted(args))
+        if self.runs is None:
+            return
+        with self.lock:
+            todo = []
+            for run in self.runs.runs:
+                if run.model != model:
+                    continue
+                c = dataclasses.replace(run.config, model_args=args)
+                st = run.stepper
+                try:
+                    vec = resolve(st.spec, c.model_params(), st.noise.bound, st.dt)
+                except ValueError as exc:
+                    self.warning = f"⚠️ **Not applied** — {exc}. Keeping the previous values."
+                    self.version += 1
+                    return
+                if vec.size != st.prm.size:
+                    self.mark_dirty()
+                    return
+                todo.append((run, c, vec))
+            for run, c, vec in todo:
+                run.stepper.prm[:] = vec
+                run.stepper.params = c.model_params()
+                run.config = c
+            if todo:
+                self._args[model] = args
+                self.live_changes[model] = (", ".join(f"{k}={v:.6g}" for k, v in args)
+                                            + f" set live at t = {self.sim_time:.3f} s")
+                self.version += 1
+
     def reset(self) -> None:
         with self.lock:
             if self.runs is not None:
@@ -129,11 +168,15 @@ class Eq25Session:
         self._dirty_at = None
         try:
             cfg, models = self.source()
+            args = self.args_source() if self.args_source is not None else {}
+            if cfg.model in args:
+                cfg = dataclasses.replace(cfg, model_args=args[cfg.model])
             cfg = cfg.validate()
             models = list(dict.fromkeys(models))
-            if self.runs is not None and not force and cfg == self.config and models == self.models:
+            if (self.runs is not None and not force and cfg == self.config and models == self.models
+                    and args == self._args):
                 return True
-            runs = Eq25Runs(cfg, models, self.history_capacity)
+            runs = Eq25Runs(cfg, models, self.history_capacity, args)
         except (ValueError, ArithmeticError) as exc:
             self.warning = f"⚠️ **Not applied** — {exc}. " + ("Keeping the previous run." if self.runs else "Paused.")
             if self.runs is None:
@@ -147,6 +190,7 @@ class Eq25Session:
             if cfg.dt >= cfg.t_c:
                 self.warning = f"⚠️ dt = {cfg.dt:g} s ≥ t_c = {cfg.t_c:g} s: no Euler step before t_c."
             self.runs, self.config = runs, cfg
+            self._args, self.live_changes = dict(args), {}
             self.settings_id += 1
             self._restarted()
         return True

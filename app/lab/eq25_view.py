@@ -30,6 +30,7 @@ from .eq25_runs import EQ25_FIELDS, PAPER_S4
 from .eq25_session import Eq25Session
 from .errors import ErrorLog
 from .montecarlo_panel import MonteCarloPanel
+from .netparams import NetParams, header_lines, shared_names
 from .readouts import display_name, model_color
 from .runs import noise_bound
 from .session import SPEEDS
@@ -83,6 +84,7 @@ class Eq25Lab:
         self.session = Eq25Session(self._settings, clock=clock, speed=speed, loop=loop, playing=playing,
                                    debounce=debounce, frame_hz=push_hz, history_capacity=history_capacity,
                                    log=self.log)
+        self.session.args_source = self.netparams.all_args
         self.session.apply_settings(force=True)
         self.push(force=True)
 
@@ -110,6 +112,8 @@ class Eq25Lab:
             gui.add_markdown("Also run (same eq. (25), noise and seed):")
             self.cb_models = {m: gui.add_checkbox(display_name(m), m in models[1:], hint=solvers.MODELS[m].source)
                               for m in solvers.MODELS}
+        self.netparams = NetParams(gui, guard, shared_names(s.name for s in self.specs), self._on_net_param,
+                                   {cfg.model: dict(cfg.model_args)} if cfg.model_args else None)
         for group in C.groups(self.specs):
             if group != C.EXPERIMENT_GROUP:
                 with gui.add_folder(group):
@@ -130,6 +134,16 @@ class Eq25Lab:
         self.btn_paper.on_click(lambda _e: self.controls.set_values(PAPER_S4))
         self.cb_loop.on_update(lambda _e: self.session.post("set_loop", bool(self.cb_loop.value)))
         C.guard_dropdown(self.dd_speed, lambda: self.session.post("set_speed", self.dd_speed.value), guard)
+
+    def _on_net_param(self, model: str) -> None:
+        """A network's own parameter changed (app.lab.netparams): live into its runs, or a new run."""
+        session = getattr(self, "session", None)
+        if session is None:
+            return
+        if self.netparams.live and model in session.models:
+            session.post("set_model_args", model, self.netparams.all_args().get(model, ()))
+        else:
+            session.mark_dirty()
 
     def _pick_problem(self, problem: str) -> None:
         if problem != "eq25":
@@ -196,6 +210,8 @@ class Eq25Lab:
                 table = runs_table(s.runs.rows())
                 if table != self.md_runs.content:
                     self.md_runs.content = table
+            if fresh:
+                self.netparams.show(s.runs.runs)
             self._push_status()
         self.pushes += 1
 
@@ -203,8 +219,9 @@ class Eq25Lab:
         s = self.session
         c = s.config
         if c is not None:
+            nets = header_lines(s.runs.runs, self.netparams.shared, s.live_changes) if s.runs else []
             status = (f"**Run #{s.run_id}** · eq. (25) · models: {', '.join(s.models)}  \n"
-                      + C.status_line(c, self.specs))
+                      + C.status_line(c, self.specs) + "".join(f"  \n{line}" for line in nets))
             if status != self.md_status.content:
                 self.md_status.content = status
         warning = "  \n".join(w for w in (s.compiling, s.warning) if w)
