@@ -229,3 +229,18 @@ def test_a_networks_own_parameter_applies_live_on_the_eq25_page():
         assert h.value == 0.6 and lab.controls.guard.count >= 1
     finally:
         server.stop()
+
+
+@pytest.mark.slow
+def test_montecarlo_of_the_robot_page_reports_max_tracking_error(tmp_path):
+    from app.lab.montecarlo import MonteCarlo
+
+    mc = MonteCarlo(root=tmp_path, workers=1)
+    assert mc.start(ExperimentConfig(duration=0.05), ["sptc-an-foznn", "qp"], 2)
+    assert mc.wait(600) and mc.status == "done", mc.message
+    for m in ("sptc-an-foznn", "qp"):
+        v = mc.result.values[m]
+        assert len(v["max_tracking_error_m"]) == 2 and all(0 <= e < 0.05 for e in v["max_tracking_error_m"])
+        assert len(v["median_residual_after_tc"]) == 2
+    assert "max tracking error ‖p − w‖ [m]: median" in mc.result.table
+    assert (mc.folder / "report.md").exists() and (mc.folder / "figures" / "montecarlo_lab.png").exists()
