@@ -9,6 +9,8 @@ fields marked ``ours=True`` are NOT in the paper (additions of ours, off / neutr
   path_scale, reach_radius, target_offset, start_joint/start_side/start_margin, check_reach
                        the knobs of the scenarios outside the paper's envelope (robots.scenarios)
   euler_clamp          solvers.params
+  track, obstacles, safety_distance, obstacle_gain, accel_max
+                       the tasks and limits beyond eq. (26)–(27) (robots.tasks, docs/TASKS.md)
 """
 
 from __future__ import annotations
