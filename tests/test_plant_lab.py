@@ -73,6 +73,29 @@ def test_lab_draws_the_command_as_a_ghost():
         server.stop()
 
 
+def test_lab_plant_dropdown_switches_the_runs():
+    """The "Plant" control (the field's lab=True): choosing mujoco restarts the runs on the MuJoCo plant."""
+    from app.lab import LabLoop
+    from tests.conftest import free_port
+
+    server, lab = _lab(free_port(), ExperimentConfig(duration=10.0))
+    loop = LabLoop(lab, threaded=False)
+    loop.start()
+    try:
+        assert lab.runs[0].exp.plant is None and "plant" in lab.controls.handles
+        run_id = lab.run_id
+        lab.controls.set_values({"plant": "mujoco"})
+        end = time.monotonic() + 120
+        while time.monotonic() < end and lab.run_id == run_id:
+            time.sleep(0.1)
+        assert lab.run_id != run_id
+        assert all(r.exp.plant is not None and r.exp.config.plant == "mujoco" for r in lab.runs)
+    finally:
+        loop.stop()
+        loop.join(5.0)
+        server.stop()
+
+
 @pytest.mark.browser
 @pytest.mark.slow
 def test_lab_physics_screenshot(tmp_path):
