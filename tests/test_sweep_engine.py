@@ -109,8 +109,11 @@ def test_workers_with_other_sources_are_refused(monkeypatch):
 
 # The sweep CLI, its main loop held after the HOLD-th stored row until the signal comes (an event, not
 # the wall clock: the remaining tasks may finish meanwhile, but the loop cannot store them and end).
+# SIGINT gets Python's default handler back: a job started in the background by a non-interactive
+# shell inherits "ignore SIGINT" (so did the fresh-clone runs that hung here), a terminal never.
 _HELD_SWEEP = """
-import os, pathlib, sys, time
+import os, pathlib, signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal, even if our parent ignores SIGINT
 from app.sweep import store
 from app.sweep.__main__ import main
 add, hold, marker = store.ResultStore.add, int(os.environ["HOLD"]), pathlib.Path(os.environ["MARKER"])
@@ -138,8 +141,8 @@ def test_ctrl_c_keeps_rows_and_the_same_command_resumes(tmp_path):
         time.sleep(0.05)
     assert marker.exists(), f"no row stored (exit {proc.poll()})"
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the whole process group, workers too
-    try:  # the sweep closes its cluster first: a worker busy in a compile (cold cache, loaded machine) is slow to go
-        _, err = proc.communicate(timeout=300)
+    try:
+        _, err = proc.communicate(timeout=120)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         raise
