@@ -31,6 +31,9 @@ numpy (the reference of the tests).
                    §4 only (``solvers.stepping.simulate``), sampled on the dt grid. Not available in
                    the robot loop (its adaptive step would need the arm's state rolled back), nor with
                    white noise (a per-step random sample has no meaning for an adaptive step).
+* ``backward-euler`` (ours) implicit Euler with Newton and a finite-difference Jacobian of the compiled
+                   ẏ: the stiff-capable reference that finishes where rk45 crawls (``solvers.stiff``),
+                   §4 only, same restrictions as rk45.
 
 Stage times that fall on or across t_c (the singular gains 1/(t_c − t), the t ≥ t_c branch of eq.
 13): every model evaluates its gain at the *stage* time t_s with the rules of ``solvers.params``
@@ -114,7 +117,7 @@ class Integrator:
 
 
 INTEGRATORS: dict[str, Integrator] = {}
-ODE_INTEGRATORS = ("rk45",)  # scipy's solve_ivp, §4 only (see the module docstring)
+ODE_INTEGRATORS = ("rk45", "backward-euler")  # §4 only: scipy's solve_ivp (the docstring); ours: solvers.stiff
 
 
 def register(integ: Integrator) -> Integrator:

@@ -324,6 +324,10 @@ def simulate(problem: TVQP, model: str = "sptc-an-foznn", dt: float = 1e-3, t_en
     K = int(round(t_end / dt)) + 1
     times = np.arange(K) * dt
     nz = as_noise(noise, times)
+    if ode and integrator != "rk45":  # ours: a stiff scipy method (solvers.stiff)
+        from .stiff import simulate_stiff
+
+        return simulate_stiff(problem, model, dt, times, nz, seed, y0, ModelParams(**params), rtol, atol, integrator)
     if ode:
         return _simulate_ivp(problem, model, dt, times, nz, seed, y0, ModelParams(**params), rtol, atol)
     stepper = Stepper(model, problem.dims, dt, ModelParams(**params), nz, seed, integrator=integrator)
