@@ -57,7 +57,10 @@ from solvers import (
     simulate,
     solve_snapshot,
 )
+from solvers.integrators import ODE_INTEGRATORS
 from solvers.params import resolve_zeta
+
+from .study_tvqp_plots import case_styles, plot_figures  # noqa: F401  (re-exported: the plots' former home)
 
 THRESHOLDS = (1e-3, 1e-5)
 # The three noise cases of §4: (key, label, factory).
@@ -66,12 +69,12 @@ NOISE_CASES = (
     ("cos", "δ = 0.2 cos t", lambda: make_noise("cos", 0.2)),
     ("white", "δ = 0.5 n̄(t)", lambda: make_noise("white", 0.5)),
 )
-ODE_NOISES = ("none", "cos")  # the noise cases an adaptive integrator (rk45) can run: functions of t
+ODE_NOISES = ("none", "cos")  # the noise cases rk45 and backward-euler can run: functions of t
 
 
 def noise_cases(integrator: str = "euler") -> tuple:
-    """The §4 noise cases that ``integrator`` can run (rk45: not the white noise)."""
-    if integrator == "rk45":
+    """The §4 noise cases that ``integrator`` can run (rk45, backward-euler: not the white noise)."""
+    if integrator in ODE_INTEGRATORS:
         return tuple(c for c in NOISE_CASES if c[0] in ODE_NOISES)
     return NOISE_CASES
 
@@ -267,84 +270,6 @@ def write_tables(rows: list[dict], stem: Path) -> None:
         f"reduction = 1 − median post-t_c ‖ε‖ / {get_spec(CLAIM_BASELINE).display}'s.\n\n" + "\n".join(lines) + "\n")
 
 
-def case_styles(cases: list[Case]) -> tuple[dict[str, tuple], dict[str, object]]:
-    """Line colour (RGB in [0, 1]) and dash per case label: each model's registry colour; the
-    variants of one model (the α of Fig. 1) get shades of it, from darker to lighter, and dashes."""
-    colors: dict[str, tuple] = {}
-    dashes: dict[str, object] = {}
-    by_model: dict[str, list[str]] = {}
-    for c in cases:
-        by_model.setdefault(c.model, [])
-        if c.label not in by_model[c.model]:
-            by_model[c.model].append(c.label)
-    for model, labels in by_model.items():
-        rgb = np.array(get_spec(model).color) / 255.0
-        for i, lab in enumerate(labels):
-            f = 0.0 if len(labels) == 1 else -0.35 + 0.7 * i / (len(labels) - 1)  # < 0: darker, > 0: lighter
-            target = 1.0 if f > 0 else 0.0
-            colors[lab] = tuple(float(v) for v in rgb + abs(f) * (target - rgb))
-            dashes[lab] = "-" if i == 0 else (0, (4, 1.5 * i))
-    return colors, dashes
-
-
-def plot_figures(results, x_star: np.ndarray, dt: float, out: Path) -> list[Path]:
-    """Fig. 1 (states, x_star = x* on the runs' grid, dashed) and Fig. 2 (residuals) for the runs at step dt."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paper = [(c, r) for c, r, _ in results if r.t[1] - r.t[0] == dt]
-    colors, dashes = case_styles([c for c, _ in paper])
-    cases = [nc for nc in NOISE_CASES if any(c.noise == nc[0] for c, _ in paper)]
-    ncol = len(cases)
-    how = paper[0][1].info.get("integrator", "euler")
-    suffix = "" if how == "euler" else f", integrator {how} (ours)"
-    paths = []
-    # Fig. 1: states.
-    fig, axes = plt.subplots(2, ncol, figsize=(5 * ncol, 7), sharex=True, squeeze=False)
-    for j, (key, title, _) in enumerate(cases):
-        for c, r in paper:
-            if c.noise != key:
-                continue
-            for i in range(2):
-                axes[i, j].plot(r.t, r.x[:, i], color=colors[c.label], ls=dashes[c.label], lw=0.9,
-                                label=c.label)
-        t = paper[0][1].t
-        for i in range(2):
-            axes[i, j].plot(t, x_star[:, i], "k--", lw=1.4, label="x* (quadprog)")
-            axes[i, j].set_ylabel(f"x{i + 1}")
-            axes[i, j].set_ylim(-1.6, 1.6)
-        axes[0, j].set_title(title)
-        axes[1, j].set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=6, ncol=2, loc="lower right")
-    fig.suptitle(f"Eq. (25): neural states vs exact solution (cf. Fig. 1){suffix}")
-    fig.tight_layout()
-    paths.append(out / "fig1_states.png")
-    fig.savefig(paths[-1], dpi=130)
-    plt.close(fig)
-    # Fig. 2: residuals.
-    fig, axes = plt.subplots(1, ncol, figsize=(5 * ncol, 4.2), sharey=True, squeeze=False)
-    for j, (key, title, _) in enumerate(cases):
-        ax = axes[0, j]
-        for c, r in paper:
-            if c.noise == key:
-                ax.semilogy(r.t, np.maximum(r.residual, 1e-16), color=colors[c.label], ls=dashes[c.label],
-                            lw=0.9, label=c.label)
-        ax.axvline(paper[0][1].params.t_c, color="grey", ls=":", lw=1)
-        ax.set_title(title)
-        ax.set_xlabel("t [s]")
-        ax.set_ylim(1e-12, 1e1)
-    axes[0, 0].set_ylabel("‖ε(t)‖₂")
-    axes[0, -1].legend(fontsize=6, ncol=2, loc="lower right")
-    fig.suptitle(f"Eq. (25): residual errors (cf. Fig. 2){suffix}")
-    fig.tight_layout()
-    paths.append(out / "fig2_residuals.png")
-    fig.savefig(paths[-1], dpi=130)
-    plt.close(fig)
-    return paths
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m app.study_tvqp", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/tvqp", help="output directory (default: out/tvqp)")
@@ -379,9 +304,9 @@ def main(argv: list[str] | None = None) -> int:
         if not (math.isfinite(v) and v > 0):
             ap.error(f"--{name} must be a finite number > 0, got {v}")
     how = Integration(a.integrator, a.rtol, a.atol)
-    if a.integrator == "rk45":
-        print("rk45: the white-noise case δ = 0.5 n̄(t) is skipped (an adaptive step has no meaning against a "
-              "per-step random sample)")
+    if a.integrator in ODE_INTEGRATORS:
+        print(f"{a.integrator}: the white-noise case δ = 0.5 n̄(t) is skipped (an adaptive step has no meaning "
+              "against a per-step random sample)")
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     results, x_star = run_cases(cases, a.t_end, a.dt, a.seed, not a.no_progress, how)

@@ -85,7 +85,8 @@ def simulate_stiff(problem, model: str, dt: float, times: np.ndarray, nz, seed: 
     Y, stats = backward_euler(f, times, state.copy(), substeps)
     if not np.all(np.isfinite(Y)) or float(np.abs(Y).max()) > st.state_limit:
         bad = int(np.argmax(~np.all(np.isfinite(Y), axis=1) | (np.abs(Y).max(axis=1) > st.state_limit)))
-        raise DivergenceError(f"{model}: {integrator} diverged at t = {times[bad]:.6g} s", model, float(times[bad]), bad)
+        raise DivergenceError(f"{model}: {integrator} diverged at t = {times[bad]:.6g} s", model, float(times[bad]),
+                              bad)
     ys = np.ascontiguousarray(Y[:, :st.size])
     res = np.array([evaluate(problem.snapshot(t), ys[k].copy(), params.tau, st.buf)[3] for k, t in enumerate(times)])
     return Run(model, times, ys, res, problem.dims, st.params, nz.describe(), nz.bound,

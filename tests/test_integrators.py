@@ -57,7 +57,7 @@ def smooth():
 
 
 def test_registry():
-    assert ALL_INTEGRATORS == ("euler", "rk4", "taylor-zhang", "rk45")
+    assert ALL_INTEGRATORS == ("euler", "rk4", "taylor-zhang", "rk45", "backward-euler")
     assert {k: v.order for k, v in INTEGRATORS.items()} == {"euler": 1, "rk4": 4, "taylor-zhang": 2}
     assert not INTEGRATORS["euler"].ours and INTEGRATORS["rk4"].ours and INTEGRATORS["taylor-zhang"].ours
     assert INTEGRATORS["rk4"].stages == 4 and INTEGRATORS["taylor-zhang"].startup == 2
@@ -396,3 +396,20 @@ def test_rk4_midpoint_stage_before_t_c_is_in_the_post_t_c_branch(model, t_c, dt)
     ref.y_prev[:] = y1
     b = ref.derivative(s1, tk + 0.5 * dt + 1e-6 * dt).copy()  # well inside the post-t_c side
     np.testing.assert_allclose(k1, b, rtol=1e-5, atol=1e-9)
+
+
+def test_backward_euler_is_first_order_against_rk45_and_refuses_white_noise():
+    """The stiff-capable reference (ours, solvers.stiff): y_{k+1} = y_k + dt ẏ(y_{k+1}) by Newton."""
+    from solvers import make_noise, paper_eq25, simulate
+
+    ref = simulate(paper_eq25(), model="sptc-nt-znn", dt=1e-3, t_end=0.3, integrator="rk45")
+    errs = []
+    for dt in (2e-3, 1e-3):
+        run = simulate(paper_eq25(), model="sptc-nt-znn", dt=dt, t_end=0.3, integrator="backward-euler")
+        step = int(round(dt / 1e-3))
+        errs.append(float(np.abs(run.y - ref.y[::step]).max()))
+        assert run.info["integrator"] == "backward-euler" and np.all(np.isfinite(run.y))
+    assert 1.6 < errs[0] / errs[1] < 2.5  # order 1
+    with pytest.raises(ValueError, match="white noise"):
+        simulate(paper_eq25(), model="sptc-nt-znn", dt=1e-3, t_end=0.1, noise=make_noise("white", 0.5),
+                 integrator="backward-euler")
