@@ -85,19 +85,47 @@ sweep_section("s5_models", "§5: 2 robots × 3 paths × Table 1 + qp at dt = 1e-
               and c.path == "heart" and c.robot == "panda")
 
 
-def render_by_pair(data: dict, key: str) -> dict[str, str]:
-    rows = [[r["robot"], r["path"], get_spec(r["model"]).display if r["model"] != "qp" else "qp", r["status"],
-             g3(r["max_tracking_error_m"]), g2(r["median_residual_after_tc"]), g2(r["max_joint_limit_violation_rad"]),
-             g2(r["return_to_start_error_rad"])] for r in data["rows"]]
-    return {key: table(["robot", "path", "model", "status", "max tracking error [m]", "median ‖ε‖ after t_c",
-                        "violation [rad]", "‖q(T) − q₀‖ [rad]"], rows, "llllrrrr")}
+def render_clamp(data: dict) -> dict[str, str]:
+    rows = []
+    for robot in ("panda", "rizon4"):
+        for path in ("heart", "lissajous", "five-petal"):
+            one = {r["model"]: r for r in stored(data, robot=robot, path=path)}
+            if not one:
+                continue
+            an = one.get("sptc-an-foznn", {})
+
+            def err(m, one=one):
+                r = one.get(m)
+                return f"{g3(r['max_tracking_error_m'])} m" + ("" if r["status"] == "done" else f" ({r['status']})") \
+                    if r else "–"
+            an_err = f"{g3(an.get('max_tracking_error_m'))} / {g3(an.get('rms_tracking_error_m'))} m"
+            rows.append([robot, path, an_err, err("sptc-nt-znn"), err("ptc-foznn"), err("qp"),
+                         f"{g2(an.get('return_to_start_error_rad'))} rad"])
+    head = ["robot", "path", "SPTC-AN-FOZNN max / rms error", "SPTC-NT-ZNN max error", "PTC-FOZNN max error",
+            "qp max error", "SPTC-AN-FOZNN ‖q(T) − q₀‖"]
+    out = {"s5-clamp-table": table(head, rows, "lllllll")}
+    znn = [r for r in data["rows"] if r["model"] in ("sptc-an-foznn", "sptc-nt-znn", "ptc-foznn")]
+    out["s5c.znn_done"] = f"{sum(r['status'] == 'done' for r in znn)} of {len(znn)}"
+    return out
 
 
-sweep_section("s5_clamp", "§5 with euler_clamp (ours) at dt = 1e-3", lambda d: render_by_pair(d, "s5-clamp-table"),
+def render_more(data: dict) -> dict[str, str]:
+    rows = []
+    for noise, lab in (("cos+white", "cos t + n̄"), ("none", "none")):
+        for r in stored(data, noise=noise):
+            st = r["status"] if r["status"] == "done" else f"{r['status']} at t = {r['simulated_time_s']:.3g} s"
+            err = g3(r["max_tracking_error_m"]) + " m"
+            rows.append([get_spec(r["model"]).display, lab, st, err if r["status"] == "done" else f"({err} before)",
+                         g3(r["median_residual_after_tc"]) if r["status"] == "done" else "–",
+                         g3(r["return_to_start_error_rad"]) + " rad" if r["status"] == "done" else "–"])
+    return {"s5-more-table": table(["model", "δ", "status", "max tracking error", "median ‖ε‖ after t_c",
+                                    "‖q(T) − q₀‖"], rows, "lllrrr")}
+
+
+sweep_section("s5_clamp", "§5 with euler_clamp (ours) at dt = 1e-3", render_clamp,
               "42 runs, ≈ 1 min", lambda c: c.model == "sptc-an-foznn" and c.path == "heart" and c.robot == "panda")
-sweep_section("s5_more", "§5 preset, the published networks beyond Table 1 (Panda, heart)",
-              lambda d: render_by_pair(d, "s5-more-table"), "10 runs, ≈ 5 min",
-              lambda c: c.model == "ft-znn" and c.noise == "none")
+sweep_section("s5_more", "§5 preset, the published networks beyond Table 1 (Panda, heart)", render_more,
+              "10 runs, ≈ 5 min", lambda c: c.model == "ft-znn" and c.noise == "none")
 
 CHANGES = (("s5_gamma", "γ = 0.5"), ("s5_tc", "t_c = 0.1 s"), ("s5_amp", "noise amplitude 0.01 (Δ = 0.02)"),
            ("s5_amp_kp", "noise 0.01 + k_p = 10"), ("s5_zeta", "ζ = 20 or ζ = 3 (Panda heart)"))
