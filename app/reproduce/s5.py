@@ -22,6 +22,9 @@ SWEEPS = {
     "s5_rk4_2e-4": ["--grid", "model=sptc-an-foznn,sptc-nt-znn", "--grid", "seed=0..19", "--set", "integrator=rk4",
                     "--set", "dt=2e-4", "--set", "robot=panda", "--set", "path=heart"],
     "mc_preset": [*RP, "--grid", "seed=0..19"],
+    "stab_rk4_cell": ["--grid", "path=heart,lissajous,five-petal", "--grid", "seed=0..2", "--set", "robot=panda",
+                      "--set", "model=sptc-an-foznn", "--set", "integrator=rk4", "--set", "dt=1e-4", "--set", "t_c=0.1",
+                      "--set", "period=10", "--set", "duration=1"],
 }
 
 
@@ -188,3 +191,14 @@ def render_mc(data: dict) -> dict[str, str]:
 sweep_section("mc_preset", "§5 Monte-Carlo: SPTC-AN-FOZNN at the preset, 20 seeds per robot × path", render_mc,
               "120 runs, ≈ 10 min on 2 idle workers",
               lambda c: c.seed == 0 and c.robot == "panda" and c.path == "heart")
+
+
+def render_stab(data: dict) -> dict[str, str]:
+    rows = data["rows"]
+    done = sum(r["status"] == "done" for r in rows)
+    return {"stab.rk4.cell": f"{'finishes' if done == len(rows) else 'finishes in'} {done} of {len(rows)} runs"
+                             f" (3 paths × seeds 0–2)"}
+
+
+sweep_section("stab_rk4_cell", "the stability map's rk4 cell SPTC-AN-FOZNN t_c = 0.1, dt = 1e-4 (the † cell), re-run",
+              render_stab, "9 runs of 1 s", lambda c: c.seed == 0 and c.path == "heart")
