@@ -35,7 +35,8 @@ def pct(v) -> str:
     """A fraction as a whole percent: 0.687 → 69 %."""
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "–"
-    return f"{100 * float(v):.0f} %"
+    p = 100 * float(v)
+    return f"{p:.1e} %" if abs(p) >= 1e4 else f"{p:.0f} %"
 
 
 def table(header: list[str], rows: list[list[str]], align: str | None = None) -> str:
