@@ -49,6 +49,7 @@ def current(text: str) -> dict[str, str]:
 
 
 SIG_DIGITS = 3  # the tables print at most 3 significant digits
+NOT_COMPARED = frozenset({"cpu_s_batch"})  # timings: stored for the record, never a reproduction failure
 
 
 def same_number(a, b, digits: int = SIG_DIGITS) -> bool:
@@ -76,6 +77,8 @@ def compare(section: str, committed: dict, fresh: dict) -> list[str]:
             out.append(f"{section}: row {rid!r} is not in the committed data")
             continue
         for k, v in row.items():
+            if k in NOT_COMPARED:
+                continue
             old = stored[rid].get(k)
             if isinstance(v, (int, float)) and not isinstance(v, bool) or v is None:
                 ok = (isinstance(old, (int, float)) or old is None) and same_number(old, v)

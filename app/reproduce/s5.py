@@ -141,8 +141,8 @@ def render_changes(data: dict) -> dict[str, str]:
 
 @section("s5-changes", "§5 at dt = 1e-3: other parameter changes", render_changes, "26 runs, ≈ 4 min")
 def compute_changes(check: bool) -> dict:
-    if check:
-        return {"rows": []}
+    if check:  # one of its 26 runs: γ = 0.5, Panda, heart
+        return {"rows": check_rows(SWEEPS["s5_gamma"], lambda c: c.robot == "panda" and c.path == "heart")}
     data: dict = {"commands": [cmd(n) for n, _ in CHANGES], "rows": []}
     for n, _ in CHANGES:
         data[n] = run_sweep(n, SWEEPS[n])
