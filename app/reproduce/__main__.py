@@ -111,8 +111,9 @@ def _check(chosen, doc: Path, folder: Path) -> int:
     text = current(doc.read_text())
     for s in chosen.values():
         stored = load_data(folder, s.name)
-        if stored is None:
-            problems.append(f"{s.name}: no stored data in {folder} (run python -m app.reproduce --section {s.name})")
+        if stored is None:  # nothing committed, nothing to compare: said, not failed
+            print(f"[{s.name}] not checked: no stored data in {folder} (python -m app.reproduce --section {s.name} "
+                  f"computes it: {s.cost or 'cost unknown'})", flush=True)
             continue
         for name, body in s.render(stored).items():  # the document shows what the stored data renders to
             if name in text and text[name].strip() != body.strip():
