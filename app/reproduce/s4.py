@@ -30,7 +30,7 @@ def run_rows(cases: list[st.Case], tag: str = "", integration: st.Integration | 
         rid = " | ".join(x for x in (c.noise, c.label, tag) if x)
         rows.append({"id": rid, "noise": c.noise, "model": c.model, "label": c.label, "integrator": row["integrator"],
                      "dt": row["dt"], "T": row["T"], **{k: clean(row[k]) for k in METRICS},
-                     "nfev": r.info.get("nfev")})
+                     "nfev": r.info.get("nfev"), "unconverged": r.info.get("unconverged")})
     if rows:
         rows[-1]["cpu_s_batch"] = round(time.process_time() - tic, 1)  # not compared by --check (a timing)
     return rows
@@ -165,24 +165,34 @@ def agreement(t_end: float = 0.99) -> list[dict]:
 def render_integ(data: dict) -> dict[str, str]:
     ids = by_id(data)
     rows = []
+    out_vals: dict[str, str] = {}
     for key, lab, _ in st.NOISE_CASES:
         for integ, dt in INTEG_RUNS:
             a, n = ids.get(f"{key} | {AN} | {integ} {dt:g}"), ids.get(f"{key} | {NT} | {integ} {dt:g}")
             if a is None and n is None:
                 continue
-            name = f"{integ} ({dt:g})" + (" (ours)" if integ == "backward-euler" else "")
+            name = f"{integ} ({dt:.0e})".replace("e-0", "e-") + (" (ours)" if integ == "backward-euler" else "")
             red = pct(1 - a["eps_med_post"] / n["eps_med_post"]) if key != "none" and a and n else "—"
+            out_vals[f"s4i.{integ}.{dt:g}.{key}.red"] = red
             rows.append([lab, name, *(g3(a[k]) if a else "–" for k in ("eps_tc", "eps_med_post", "eps_end")),
                          *(g3(n[k]) if n else "–" for k in ("eps_tc", "eps_med_post")), red])
     out = {"s4-integ-table": table(["noise", "integrator (dt)", "AN ‖ε(t_c)‖", "AN median post", "AN ‖ε(T)‖",
-                                    "NT ‖ε(t_c)‖", "NT median post", "red."], rows)}
+                                    "NT ‖ε(t_c)‖", "NT median post", "red."], rows), **out_vals}
     arows = [[get_spec(r["model"]).display, r["integrator"], g2(r["max_abs_dy"]), g2(r["max_abs_y"])]
              for r in data.get("agreement", [])]
-    out["s4-agree-table"] = table(["model (δ = 0)", "integrator, dt = 1e-3", "max |y − y_rk45| on [0, 0.99 s]",
-                                   "max |y_rk45|"], arows, "llrr")
-    be = [r for r in data["rows"] if r["integrator"] == "backward-euler" and r.get("cpu_s_batch")]
+    out["s4-agree-table"] = table(["model (δ = 0)", "integrator, dt = 1e-3", "‖y − y_rk45‖∞ on [0, 0.99 s]",
+                                   "‖y_rk45‖∞"], arows, "llrr")
+    for r in data["rows"]:  # every cell as a value: s4i.rk4.none.an.eps_end, …
+        who = "an" if r["model"] == PROPOSED else "nt"
+        for k in ("eps_tc", "eps_med_post", "eps_end"):
+            out[f"s4i.{r['integrator']}.{r['dt']:g}.{r['noise']}.{who}.{k}"] = g2(r[k])
+    be = [r for r in data["rows"] if r["integrator"] == "backward-euler"]
+    if be and be[-1].get("cpu_s_batch"):
+        out["s4i.be_cpu_s"] = f"{be[-1]['cpu_s_batch'] / len(be):.0f} s"
+    if be and all(r.get("unconverged") is not None for r in be):
+        out["s4i.be_unconverged"] = " / ".join(f"{r['unconverged']}" for r in be)
     if be:
-        out["s4i.be_cpu_s"] = f"{be[-1]['cpu_s_batch']:.0f} s"
+        out["s4i.be_max_post"] = f"{g2(min(r['eps_max_post'] for r in be))} … {g2(max(r['eps_max_post'] for r in be))}"
     return out
 
 
