@@ -1,7 +1,7 @@
 """§4 numerical study: the TVQP of eq. (25) solved by the Table 1 models (Figs. 1–2 and a table).
 
     python -m app.study_tvqp [--out DIR] [--t-end 10] [--dt 1e-3] [--extras] [--models M1,M2] [--plugin FILE]
-                             [--integrator euler|rk4|taylor-zhang|rk45 [--rtol R --atol A]]
+                             [--integrator euler|rk4|taylor-zhang|rk45|backward-euler [--rtol R --atol A]]
 
 Runs, at the paper's parameters (§4: γ = 2, t_c = 1 s, p = κ = 0.5, ζ = 5Δ, γ₂ = 0, γ₃ = ζ,
 ξ = ζ/γ, τ = 1e-8, forward Euler with Δt = 1e-3 s, y₀ = 0), under the three noises of §4
@@ -28,7 +28,8 @@ These are parameter changes of the literal models, not modified models; they are
 ``--integrator`` (ours; ``solvers.integrators``): the same study integrated by RK4, the Taylor–Zhang
 formula or scipy's adaptive RK45 (``--rtol``/``--atol``; sampled on the --dt grid) instead of the
 paper's forward Euler. RK45 cannot take white noise (an adaptive step has no meaning against a
-per-step random sample): its runs skip the δ = 0.5 n̄(t) column, and say so.
+per-step random sample): its runs skip the δ = 0.5 n̄(t) column, and say so. ``backward-euler`` (ours,
+``solvers.stiff``): the stiff-capable implicit reference that finishes where rk45 crawls; same restriction.
 """
 
 from __future__ import annotations
@@ -277,8 +278,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dt", type=float, default=1e-3, help="time step Δt [s] (default 1e-3, §4; rk45: the "
                     "output grid and the gains' divisor floor)")
     ap.add_argument("--integrator", default="euler", choices=ALL_INTEGRATORS,
-                    help="euler = the paper's forward Euler (default); rk4, taylor-zhang, rk45: ours "
-                    "(solvers.integrators; rk45 skips the white-noise case)")
+                    help="euler = the paper's forward Euler (default); rk4, taylor-zhang, rk45, backward-euler: "
+                    "ours (solvers.integrators, solvers.stiff; rk45 and backward-euler skip the white-noise case)")
     ap.add_argument("--rtol", type=float, default=1e-9, help="rk45's relative tolerance (default 1e-9)")
     ap.add_argument("--atol", type=float, default=1e-12, help="rk45's absolute tolerance (default 1e-12)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the white noise (default 0)")
