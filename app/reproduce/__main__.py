@@ -92,7 +92,11 @@ def main(argv: list[str] | None = None) -> int:
         for s in chosen.values():
             tic = time.perf_counter()
             print(f"[{s.name}] {s.title}: running ({s.cost or 'cost unknown'})", flush=True)
-            data = s.compute(False)
+            try:
+                data = s.compute(False)
+            except (RuntimeError, ValueError) as exc:  # a failed sweep, a refused configuration
+                print(f"error: section {s.name}: {exc}", file=sys.stderr)
+                return 1
             path = save_data(a.data, s.name, data)
             print(f"[{s.name}] stored {path} ({time.perf_counter() - tic:.0f} s)", flush=True)
     rendered, missing = render_all(sections, a.data)
