@@ -104,10 +104,14 @@ def render_extras(data: dict) -> dict[str, str]:
     out = {"s4-claim-b-table": table(["noise", "‖ε(t_c)‖ Δt=1e-3", "median post Δt=1e-3", "‖ε(t_c)‖ Δt=1e-4",
                                       "median post Δt=1e-4", "‖ε(t_c)‖ Δt=1e-5", "median post Δt=1e-5 (T=2)"], rows)}
     zrows = []
+    out_z: dict[str, str] = {}
     for z in ("0.001", "0.01", "0.1", "1"):
         a, n = ids.get(f"none | {AN} ζ={z}"), ids.get(f"none | {NT} ζ={z}")
         zrows.append([f"ζ = {z}", g2(a["eps_med_post"]) if a else "–", g2(n["eps_med_post"]) if n else "–"])
+        if a and n:
+            out_z[f"s4x.zeta{z}.an"], out_z[f"s4x.zeta{z}.nt"] = g2(a["eps_med_post"]), g2(n["eps_med_post"])
     out["s4-zeta-table"] = table(["noise-free, explicit ζ", f"{AN} median post", f"{NT} median post"], zrows, "lrr")
+    out.update(out_z)
     for key in ("none", "cos", "white"):
         for suffix, tag in (("dt=1e-4", "dt4"), ("dt=1e-5 T=2", "dt5")):
             r = ids.get(f"{key} | {AN} {suffix}")
