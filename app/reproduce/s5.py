@@ -202,3 +202,44 @@ def render_stab(data: dict) -> dict[str, str]:
 
 sweep_section("stab_rk4_cell", "the stability map's rk4 cell SPTC-AN-FOZNN t_c = 0.1, dt = 1e-4 (the † cell), re-run",
               render_stab, "9 runs of 1 s", lambda c: c.seed == 0 and c.path == "heart")
+
+SWEEPS["s5_integ"] = ["--grid", "model=sptc-an-foznn,sptc-nt-znn", "--grid", "integrator=euler,rk4,taylor-zhang",
+                      "--grid", "dt=1e-4,2e-4,5e-4,1e-3", "--grid", "seed=0..19", "--set", "robot=panda",
+                      "--set", "path=heart"]
+DTS = (1e-4, 2e-4, 5e-4, 1e-3)
+
+
+def med_range(vals) -> str:
+    vals = sorted(v for v in vals if v is not None)
+    return f"{g3(vals[len(vals) // 2])} [{g3(vals[0])} – {g3(vals[-1])}]" if vals else "—"
+
+
+def render_integ5(data: dict) -> dict[str, str]:
+    rows, brows = [], []
+    for m in ("sptc-an-foznn", "sptc-nt-znn"):
+        for integ in ("euler", "rk4", "taylor-zhang"):
+            sel = {dt: stored(data, model=m, integrator=integ, dt=dt) for dt in DTS}
+            fin = {dt: sum(r["status"] == "done" for r in sel[dt]) for dt in DTS}
+            full = [dt for dt in DTS if sel[dt] and fin[dt] == len(sel[dt])]
+            largest = "< 1e-4" if not full or full[0] != DTS[0] else \
+                f"{max(d for i, d in enumerate(DTS) if all(x in full for x in DTS[:i + 1])):g}"
+            fails = [r["simulated_time_s"] for dt in DTS for r in sel[dt] if r["status"] != "done"]
+            rows.append([get_spec(m).display, integ, " / ".join(str(fin[dt]) for dt in DTS), largest,
+                         med_range([r["max_tracking_error_m"] for r in sel[1e-4] if r["status"] == "done"]) + " m",
+                         rng(fails, lambda v: f"{v:.3g}", " s") if fails else "—"])
+            if integ == "euler":
+                for dt in DTS[:3]:
+                    done = [r for r in sel[dt] if r["status"] == "done"]
+                    brows.append([get_spec(m).display, f"{dt:g}", f"{len(done)} / {len(sel[dt])}",
+                                  med_range([r["max_tracking_error_m"] for r in done]),
+                                  med_range([r["median_residual_after_tc"] for r in done])])
+    return {"s5-integ-table": table(["model", "integrator", "finished at dt = 1e-4 / 2e-4 / 5e-4 / 1e-3",
+                                     "largest dt with all seeds", "max tracking error at 1e-4: median [min – max]",
+                                     "failures at"], rows, "llllll"),
+            "s5-boundary-table": table(["model (euler)", "dt", "finished", "max tracking error: median [min – max] [m]",
+                                        "median ‖ε‖ after t_c: median [min – max]"], brows, "lllll")}
+
+
+sweep_section("s5_integ", "§5 Panda heart: 2 models × 3 integrators × 4 dt × 20 seeds", render_integ5,
+              "480 runs, ≈ 18 CPU-min", lambda c: c.seed == 0 and c.dt == 1e-3 and c.model == "sptc-nt-znn"
+              and c.integrator == "euler")
