@@ -139,7 +139,7 @@ def test_the_quick_commands_run(page, command):
 
 
 # pages other branches of issue 21 add (the README's table links them already); drop a name once merged
-PENDING = {"docs/TASKS.md", "docs/PHYSICS.md", "docs/WORKBENCH.md", "docs/REPRODUCE.md"}
+PENDING: set[str] = set()  # pages linked before they exist (none now)
 
 
 def test_every_relative_link_and_image_resolves():

@@ -31,6 +31,9 @@ or on one base (overlay), with an error lens that magnifies the tracking error.
   netparams.py the networks' own declared parameters as controls (live into prm, or a new run)
   netupload.py a network file uploaded (--allow-upload-code): checked, compiled in the stepping process
   startpose.py the start-pose sliders (one per arm joint)
+  eq25_view.py, eq25_session.py, eq25_runs.py, eq25_plots.py, eq25_switch.py
+               the paper's §4 example live (--problem eq25): page, runs, plots, the robot ↔ eq. (25) switch
+  montecarlo.py, montecarlo_panel.py  "Run N seeds": a background dask sweep, its box plot and zip
   server.py    LabLoop, the flags and main()
 """
 
