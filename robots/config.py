@@ -207,7 +207,7 @@ class ExperimentConfig:
     scene_obstacles: str | None = _f(None, "plant mujoco: spheres in the physics scene only, unknown to the "
                                      "TVQP (ours; the format of obstacles): the arm may hit them (contacts)",
                                      ours=True, group="Beyond the paper")
-    # --- your own arm and path (ours; robots.arms, robots.waypoints, README "Your own arm and path")
+    # --- your own arm and path (ours; robots.arms, robots.waypoints, docs/ROBOTS.md)
     urdf: str | None = _f(None, "a URDF file of a fixed-base serial arm (ours): replaces robot; needs ee_frame",
                           ours=True, group="Your arm")
     ee_frame: str | None = _f(None, "end-effector frame (with urdf: required; with robot: replaces the "

@@ -108,7 +108,7 @@ def _erd(name: str, urdf: str, ee: str, q_home: tuple[float, ...] | None = None,
                                                                   is None else ""))
 
 
-# the other fixed-base serial arms of example-robot-data with ≥ 3 DOF (issue 15; README "Your own arm")
+# the other fixed-base serial arms of example-robot-data with ≥ 3 DOF (issue 15; docs/ROBOTS.md)
 SPECS.update({s.name: s for s in (
     _erd("ur3", "ur_description/urdf/ur3_robot.urdf", "tool0", _UR_HOME, "the UR5's home"),
     _erd("ur10", "ur_description/urdf/ur10_robot.urdf", "tool0", _UR_HOME, "the UR5's home"),
