@@ -112,7 +112,9 @@ class Experiment:
         self.path: Path
         if is_waypoint_file(cfg.path):
             self.path = waypoint_path(cfg.path, self.p0, self.period, absolute=cfg.path_absolute,
-                                      scale=cfg.path_scale, offset=(0.0, 0.0, cfg.target_offset))
+                                      scale=cfg.path_scale, offset=(0.0, 0.0, cfg.target_offset),
+                                      R0=self.data.oMf[robot.ee_frame_id].rotation.copy())
+            self.warnings.extend(self.path.notes)
             gap = float(np.linalg.norm(self.path.at(0.0)[0] - self.p0))
             if gap > 1e-3:
                 self.warnings.append(f"the waypoint path starts {gap:.3f} m from the start pose's end effector "

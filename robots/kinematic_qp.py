@@ -275,7 +275,8 @@ class KinematicQP:
         if not (isinstance(ds, (int, float)) and math.isfinite(ds) and ds >= 0):
             raise ValueError(f"safety_distance must be a finite number ≥ 0 [m], got {ds!r}")
         self.track = track
-        ws[K_POSE] = 1.0 if lay.pose else 0.0
+        # 1: R_d held at R(q₀); 2: R_d(t) of a waypoint CSV's orientations (robots.waypoints, compiled.POSE_FOLLOW)
+        ws[K_POSE] = (2.0 if getattr(self.path, "has_orientation", False) else 1.0) if lay.pose else 0.0
         v["frot"][:] = self.model.frames[self.frame_id].placement.rotation
         if lay.pose and self.model.nq == n:  # the target orientation: held at R(q₀) (nq ≠ nv: hold_orientation)
             self.hold_orientation(q0)

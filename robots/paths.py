@@ -101,8 +101,8 @@ def shape_kernel(code, prm, t):
 
 
 @njit(cache=True, nogil=True)
-def spline_eval(prm, t, w, wd, wdd):
-    """s(t), ṡ(t), s̈(t) of a SPLINE path's periodic cubic into the (3,) arrays (exact derivatives)."""
+def spline_piece(prm, t):
+    """(i, h) of a SPLINE path at t: its piece i (x_i ≤ τ < x_{i+1}, τ = t₀ + (t − t₀) mod T) and h = τ − x_i."""
     T = prm[PRM_PERIOD]
     m = int(prm[PRM_SHAPE])
     t0 = prm[PRM_SHAPE + 1]
@@ -115,8 +115,15 @@ def spline_eval(prm, t, w, wd, wdd):
             lo = mid
         else:
             hi = mid - 1
-    h = tau - prm[kn + lo]
-    co = kn + m + 1
+    return lo, tau - prm[kn + lo]
+
+
+@njit(cache=True, nogil=True)
+def spline_eval(prm, t, w, wd, wdd):
+    """s(t), ṡ(t), s̈(t) of a SPLINE path's periodic cubic into the (3,) arrays (exact derivatives)."""
+    m = int(prm[PRM_SHAPE])
+    lo, h = spline_piece(prm, t)
+    co = PRM_SHAPE + 2 + m + 1
     for d in range(3):
         c0 = prm[co + (0 * m + lo) * 3 + d]
         c1 = prm[co + (1 * m + lo) * 3 + d]

@@ -12,8 +12,11 @@ Summary keys beyond the tracking and residual figures (definitions, one home):
   (q < ξ₁ or q > ξ₂) at some sample.
 * ``task_lag_s``: the time during which ‖w − f(q)‖ > ``TASK_LAG_TOLERANCE`` (1 mm), i.e. the
   task was not met within 1 mm (any task; for the soft task it is the lag the slack allows).
-* ``max_orientation_error_rad``: max_k ‖log3(R(q₀) R(q_k)ᵀ)‖, the end effector's orientation error from
-  its start orientation (the pose task's held target; with ``track="position"``, the hand's drift).
+* ``max_orientation_error_rad``: max_k ‖log3(R_d R(q_k)ᵀ)‖, the end effector's orientation error from
+  its start orientation R_d = R(q₀) (the pose task's held target; with ``track="position"``, the hand's
+  drift). When the waypoint CSV carries orientations (qw,qx,qy,qz columns, robots.waypoints), R_d is
+  the pose task's moving target R_d(t_k) instead (with either track: for ``position`` it then says how
+  far the hand is from the file's orientations, which that task does not track).
 * ``min_obstacle_clearance_m``: min_k of the smallest distance between the URDF's collision meshes
   and any obstacle (coal, robots.collision.min_obstacle_clearance; None without obstacles), measured
   after the run, the same for every model; ≤ 0: an overlap. ``min_capsule_clearance_m``: the same on
@@ -94,7 +97,10 @@ class ExperimentResult:
         from .tasks import measure
 
         rob = ex.robot
-        Rd = rob.ee_pose(ex.q0).rotation  # the pose task's held target R(q₀)
+        if getattr(ex.path, "has_orientation", False):  # a waypoint CSV's orientations: R_d(t_k)
+            Rd = np.array([ex.path.rotation_at(tk)[0] if np.isfinite(tk) else np.eye(3) for tk in t])
+        else:
+            Rd = rob.ee_pose(ex.q0).rotation  # the pose task's held target R(q₀)
         ori = measure.orientation_errors(rob, rob.ee_frame_id, Rd, q)
         clear = measure.clearances(rob, ex.capsules, ex.spheres, t, q) if ex.spheres else None
         mesh = measure.mesh_clearance(rob, ex.spheres, t, q) if ex.spheres else None

@@ -17,14 +17,17 @@ import pinocchio as pin
 
 
 def orientation_errors(robot, frame_id: int, Rd: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """(K,) ‖log3(R_d R(q_k)ᵀ)‖ for the recorded joint coordinates q (K, nv); NaN rows stay NaN."""
+    """(K,) ‖log3(R_d R(q_k)ᵀ)‖ for the recorded joint coordinates q (K, nv); NaN rows stay NaN.
+
+    Rd: one target (3, 3), or one per sample (K, 3, 3) (a waypoint CSV's R_d(t_k))."""
+    Rd = np.asarray(Rd, dtype=np.float64)
     model, data = robot.model, robot.model.createData()
     out = np.full(q.shape[0], np.nan)
     for k in range(q.shape[0]):
         if not np.all(np.isfinite(q[k])):
             continue
         pin.framesForwardKinematics(model, data, robot.configuration(q[k]))
-        out[k] = np.linalg.norm(pin.log3(Rd @ data.oMf[frame_id].rotation.T))
+        out[k] = np.linalg.norm(pin.log3((Rd if Rd.ndim == 2 else Rd[k]) @ data.oMf[frame_id].rotation.T))
     return out
 
 
