@@ -43,16 +43,16 @@ from solvers import Stepper, make_noise
 from solvers.exact import daqp_error
 
 from . import fused as F
-from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig, is_waypoint_file
+from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig
 from .fused_loop import SELF_CHECK_TOL, STOP_PLANT, FusedLoop, self_check, supported
 from .loading import arm_key, load_arm
-from .paths import Path, make_path
+from .paths import Path
 from .plant import make_plant
 from .pose import joint_limits, reach_margin, start_pose, velocity_bounds
 from .reference import reference_step
 from .results import ExperimentResult
 from .tasks.scene import make_kqp, scene_obstacles
-from .waypoints import waypoint_path
+from .waypoints import experiment_path
 
 __all__ = ["Experiment", "ExperimentConfig", "ExperimentResult", "FAILED", "JOINT_LIMIT_PRESETS",
            "PAPER_Q_LOWER_DEG", "PAPER_Q_UPPER_DEG"]
@@ -109,19 +109,8 @@ class Experiment:
         self.p0 = self.data.oMf[robot.ee_frame_id].translation.copy()
         self.period = cfg.period
         self.warnings: list[str] = []  # said before the run (the headless CLI prints them)
-        self.path: Path
-        if is_waypoint_file(cfg.path):
-            self.path = waypoint_path(cfg.path, self.p0, self.period, absolute=cfg.path_absolute,
-                                      scale=cfg.path_scale, offset=(0.0, 0.0, cfg.target_offset),
-                                      R0=self.data.oMf[robot.ee_frame_id].rotation.copy())
-            self.warnings.extend(self.path.notes)
-            gap = float(np.linalg.norm(self.path.at(0.0)[0] - self.p0))
-            if gap > 1e-3:
-                self.warnings.append(f"the waypoint path starts {gap:.3f} m from the start pose's end effector "
-                                     f"(path_absolute): the error stays unless kp > 0")
-        else:
-            self.path = make_path(cfg.path, self.p0, self.period, cfg.heart_scale, scale=cfg.path_scale,
-                                  offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
+        self.path: Path = experiment_path(cfg, self.p0, self.data.oMf[robot.ee_frame_id].rotation.copy(),
+                                          self.warnings)
         qdot_max = velocity_bounds(cfg, robot)
         self.spheres, self.capsules = scene_obstacles(cfg, robot, self.path, self.warnings)
         self.kqp = make_kqp(cfg, robot, self.path, self.q0, self.q0_config, (self.q_lower, self.q_upper), qdot_max,
@@ -189,6 +178,12 @@ class Experiment:
     max_unguarded_qdot = _slot(F.L_XMAX, doc="max |x| of the controller's own command so far")
 
     # ------------------------------------------------------------------ state
+    def set_obstacles(self, spheres) -> None:
+        """The run's obstacles ← ``spheres`` (Sphere objects or rows [c₀, r, v]; as many as the run has), read
+        from the next step on (the lab's dragged spheres). ValueError naming ``obstacles`` (KinematicQP)."""
+        self.kqp.set_obstacles(spheres)
+        self.spheres = tuple(spheres)
+
     def reset(self) -> None:
         """Back to t = 0, q = q₀, network state 0, noise re-seeded."""
         self.stepper.reset()

@@ -62,6 +62,7 @@ from numba import njit
 
 from solvers import Snapshot
 
+from .obstacles import checked_rows
 from .paths import PRM_SIZE
 from .tasks import Layout
 from .tasks.compiled import any_task, task_rows
@@ -298,6 +299,11 @@ class KinematicQP:
         """R_d ← the end-effector frame's rotation at Pinocchio configuration ``q_config`` (track="pose")."""
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q_config, dtype=np.float64))
         self._v["Rd"][:] = self.data.oMf[self.frame_id].rotation
+
+    def set_obstacles(self, spheres) -> None:
+        """The run's spheres ← ``spheres`` (as many as it has; checked: robots.obstacles.checked_rows): the next
+        update reads them (the lab's dragged obstacles). ValueError naming ``obstacles``."""
+        self._v["obs"][...] = checked_rows(spheres, self._v["obs"].shape[0])
 
     @property
     def orientation_error(self) -> float:

@@ -104,3 +104,19 @@ def check_base_clear(spheres, base=(0.0, 0.0, 0.0)) -> None:
 def packed(spheres) -> np.ndarray:
     """(m, 7) array of :meth:`Sphere.as_array` rows (m = 0 gives shape (0, 7))."""
     return np.array([s.as_array() for s in spheres], dtype=np.float64).reshape(-1, 7)
+
+
+def checked_rows(spheres, count: int) -> np.ndarray:
+    """The packed rows of ``spheres`` (Sphere objects, or rows [cx, cy, cz, r, vx, vy, vz]) for a run that has
+    ``count`` spheres: ValueError naming ``obstacles`` for another count, a non-finite value or a radius ≤ 0."""
+    rows = [s.as_array() if isinstance(s, Sphere) else np.asarray(s, dtype=np.float64).reshape(-1) for s in spheres]
+    if len(rows) != count:
+        raise ValueError(f"{FIELD}: the run has {count} spheres, got {len(rows)} (a new count needs a restart)")
+    for i, row in enumerate(rows, start=1):
+        if row.shape != (7,):
+            raise ValueError(f"{FIELD}: obstacle {i} must be 7 numbers [cx, cy, cz, r, vx, vy, vz], got {row.size}")
+        if not np.all(np.isfinite(row)):
+            raise ValueError(f"{FIELD}: obstacle {i} must be finite (no NaN or inf), got {row.tolist()}")
+        if not row[3] > 0.0:
+            raise ValueError(f"{FIELD}: obstacle {i}'s radius must be > 0 m, got {row[3]:g}")
+    return np.array(rows, dtype=np.float64).reshape(-1, 7)

@@ -95,10 +95,12 @@ class ExperimentResult:
     @classmethod
     def from_arrays(cls, ex: Experiment, t, q, qd, w, p, res, sig, wall) -> ExperimentResult:
         from .tasks import measure
+        from .waypoints import WaypointPath
 
         rob = ex.robot
-        if getattr(ex.path, "has_orientation", False):  # a waypoint CSV's orientations: R_d(t_k)
-            Rd = np.array([ex.path.rotation_at(tk)[0] if np.isfinite(tk) else np.eye(3) for tk in t])
+        path = ex.path
+        if isinstance(path, WaypointPath) and path.has_orientation:  # a waypoint CSV's orientations: R_d(t_k)
+            Rd = np.array([path.rotation_at(tk)[0] if np.isfinite(tk) else np.eye(3) for tk in t])
         else:
             Rd = rob.ee_pose(ex.q0).rotation  # the pose task's held target R(q₀)
         ori = measure.orientation_errors(rob, rob.ee_frame_id, Rd, q)

@@ -53,7 +53,6 @@ import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
-
 from numba import njit
 
 from .paths import PRM_SHAPE, SPLINE, Path, spline_piece
@@ -337,3 +336,24 @@ def waypoint_path(path: str, p0, period: float, *, absolute: bool = False, scale
                       offset=offset, quats=quats, R0=R0, source=path, lines=lines)
     wp.notes = notes
     return wp
+
+
+def experiment_path(cfg, p0, R0, warnings_out: list[str]) -> Path:
+    """An Experiment's path of ``cfg.path``: a waypoint file (:func:`waypoint_path`, R0 = R(q₀)) or a built-in
+    path (robots.paths.make_path); the file's warnings go to ``warnings_out``."""
+    from .config import is_waypoint_file
+    from .paths import make_path
+
+    if not is_waypoint_file(cfg.path):
+        return make_path(cfg.path, p0, cfg.period, cfg.heart_scale, scale=cfg.path_scale,
+                         offset=(0.0, 0.0, cfg.target_offset), reach_radius=cfg.reach_radius)
+    path = waypoint_path(cfg.path, p0, cfg.period, absolute=cfg.path_absolute, scale=cfg.path_scale,
+                         offset=(0.0, 0.0, cfg.target_offset), R0=R0)
+    warnings_out.extend(path.notes)
+    gap = float(np.linalg.norm(path.at(0.0)[0] - p0))
+    if gap > 1e-3:
+        warnings_out.append(f"the waypoint path starts {gap:.3f} m from the start pose's end effector "
+                            f"(path_absolute): the error stays unless kp > 0")
+    if path.has_orientation and cfg.track != "pose":
+        warnings_out.append("the waypoint file's orientations (qw,qx,qy,qz) are tracked with track=pose only")
+    return path

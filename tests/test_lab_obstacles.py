@@ -90,14 +90,23 @@ def test_apply_to_runs_reaches_the_runs_and_the_stepping_process():
     assert "set_obstacles" in apply_to_runs(old, s)
 
 
-def test_set_run_obstacles_writes_the_obstacle_block_without_a_setter():
-    block = np.zeros((1, 7))
-    exp = SimpleNamespace(kqp=SimpleNamespace(_v={"obs": block}))
+def test_set_run_obstacles_goes_through_the_checked_experiment_method():
+    """Experiment.set_obstacles (KinematicQP.set_obstacles) writes the run's obstacle block and checks the
+    spheres: the run's count, finite values, radius > 0 (ValueError naming ``obstacles``)."""
+    from robots.control import Experiment, ExperimentConfig
+
+    exp = Experiment(ExperimentConfig(model="qp", duration=0.01, obstacles="0.6,0.4,0.9,0.04"))
     sp = (Sphere((0.5, 0.1, 0.5), 0.05, (0.0, 0.2, 0.0)),)
     set_run_obstacles(exp, sp)
-    assert np.array_equal(block[0], sp[0].as_array()) and exp.spheres == sp
-    with pytest.raises(ValueError, match="1 spheres, got 2"):
-        set_run_obstacles(exp, sp * 2)
+    assert np.array_equal(exp.kqp._v["obs"][0], sp[0].as_array()) and exp.spheres == sp
+    exp.set_obstacles([[0.6, 0.4, 0.9, 0.04, 0.0, 0.0, 0.0]])  # packed rows too
+    assert exp.kqp._v["obs"][0, 3] == 0.04
+    for bad, match in ((sp * 2, "obstacles: the run has 1 spheres, got 2"),
+                       ([[0.5, math.nan, 0.5, 0.05, 0, 0, 0]], "obstacles: obstacle 1 must be finite"),
+                       ([[0.5, 0.1, 0.5, 0.0, 0, 0, 0]], "obstacles: obstacle 1's radius must be > 0")):
+        with pytest.raises(ValueError, match=match):
+            exp.set_obstacles(bad)
+    assert exp.kqp._v["obs"][0, 3] == 0.04  # a refused set leaves the block alone
     with pytest.raises(AttributeError, match="set_obstacles"):
         set_run_obstacles(SimpleNamespace(kqp=SimpleNamespace()), sp)
 

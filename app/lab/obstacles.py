@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robots.collision import clearance
-from robots.obstacles import Sphere, format_obstacles, packed, parse_obstacles
+from robots.obstacles import Sphere, format_obstacles, parse_obstacles
 
 VELOCITY_SMOOTHING = 0.5  # weight of the newest Δp/Δt in the drag-velocity estimate (choice, ours)
 SETTLE_AFTER = 0.25  # [s] wall time without a gizmo update after which a dragged sphere is at rest
@@ -167,24 +167,13 @@ class ObstacleSet:
 
 
 def set_run_obstacles(exp, spheres) -> None:
-    """Experiment ``exp`` takes ``spheres`` (as many as it has): ``exp.set_obstacles`` where the
-    Experiment has it; else (until it does) the packed rows [c₀, r, v] of the obstacle block of its
-    KinematicQP workspace (``kqp._v["obs"]``, which its steps read, robots.tasks.obstacles).
-    AttributeError when neither exists, ValueError for another count."""
-    spheres = tuple(spheres)
+    """Experiment ``exp`` takes ``spheres`` (as many as it has): ``Experiment.set_obstacles``, which checks
+    them (ValueError naming ``obstacles``: another count, NaN/inf, a radius ≤ 0) and writes its KinematicQP's
+    obstacle block. AttributeError for an object without it."""
     setter = getattr(exp, "set_obstacles", None)
-    if setter is not None:
-        setter(spheres)
-        return
-    block = getattr(getattr(exp, "kqp", None), "_v", {}).get("obs") if hasattr(getattr(exp, "kqp", None), "_v") \
-        else None
-    if block is None:
-        raise AttributeError("this build's Experiment has no set_obstacles: the runs keep their obstacles")
-    rows = packed(spheres)
-    if rows.shape != block.shape:
-        raise ValueError(f"obstacles: the run has {block.shape[0]} spheres, got {rows.shape[0]}")
-    block[...] = rows
-    exp.spheres = spheres
+    if setter is None:
+        raise AttributeError("this Experiment has no set_obstacles: the runs keep their obstacles")
+    setter(tuple(spheres))
 
 
 def apply_to_runs(session, obstacles: ObstacleSet) -> str:

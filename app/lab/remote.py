@@ -365,10 +365,8 @@ def _serve(conn, ch: _Channel, robots: dict) -> None:
             elif op == "upload_status":
                 reply = checks.poll()
             elif op == "obstacles":  # a dragged obstacle (app.lab.obstacles): the next step sees it
-                from .obstacles import set_run_obstacles
-
                 for i in msg[1]:
-                    set_run_obstacles(exps[i], msg[2])
+                    exps[i].set_obstacles(msg[2])  # checked (robots.control.Experiment.set_obstacles)
                 reply = None
             elif op == "reset":
                 for i in msg[1]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..waypoints import orientation_eval
 from ..workspace import (
     K_ACC0,
     K_AMAXDT,
@@ -29,7 +30,6 @@ from ..workspace import (
     SEG,
     seg,
 )
-from ..waypoints import orientation_eval
 from .acceleration import accel_rows
 from .obstacles import CAP_COLS, JD_COLS, obstacle_rows
 from .pose import pose_rows
@@ -44,7 +44,8 @@ S_DA, S_DB, S_DC, S_DD = SEG["dA"], SEG["db"], SEG["dC"], SEG["dd"]
 
 @njit(cache=True, nogil=True)
 def task_rows(kws, x, t, Jw, dJw, R, u_prev):
-    """The pose rows (K_POSE: 1 held target, 2 the path's R_d(t)), the acceleration rows (K_AMAXDT > 0), the obstacle rows (K_NCAP·K_NOBS > 0).
+    """The pose rows (K_POSE: 1 held target, 2 the path's R_d(t)), the acceleration rows (K_AMAXDT > 0), the
+    obstacle rows (K_NCAP·K_NOBS > 0).
 
     x: q̇ (n); Jw, dJw: Pinocchio's world-frame joint Jacobians and their time variation (6 × nv);
     R: the end-effector frame's parent-joint rotation; u_prev: the last applied q̇ (the acceleration
