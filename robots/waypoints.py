@@ -99,8 +99,8 @@ def read_waypoint_table(path: str) -> tuple[np.ndarray | None, np.ndarray, np.nd
             if width is None:
                 width = len(cells)
                 if width not in (3, 4, 7, 8):
-                    raise ValueError(f"path {path}: row {line_no} has {width} columns; expected 3 (x,y,z), "
-                                     f"4 (t,x,y,z), 7 (x,y,z,qw,qx,qy,qz) or 8 (t,x,y,z,qw,qx,qy,qz)")
+                    raise ValueError(f"path {path}: row {line_no} has {width} columns; expected 3 (x,y,z) or "
+                                     f"4 (t,x,y,z), optionally followed by qw,qx,qy,qz (7 or 8)")
             if len(cells) != width:
                 raise ValueError(f"path {path}: row {line_no} has {len(cells)} columns, expected {width}")
             vals = []
