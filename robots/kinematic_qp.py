@@ -62,6 +62,7 @@ from numba import njit
 
 from solvers import Snapshot
 
+from .obstacles import checked_rows
 from .paths import PRM_SIZE
 from .tasks import Layout
 from .tasks.compiled import any_task, task_rows
@@ -275,7 +276,8 @@ class KinematicQP:
         if not (isinstance(ds, (int, float)) and math.isfinite(ds) and ds >= 0):
             raise ValueError(f"safety_distance must be a finite number ≥ 0 [m], got {ds!r}")
         self.track = track
-        ws[K_POSE] = 1.0 if lay.pose else 0.0
+        # 1: R_d held at R(q₀); 2: R_d(t) of a waypoint CSV's orientations (robots.waypoints, compiled.POSE_FOLLOW)
+        ws[K_POSE] = (2.0 if getattr(self.path, "has_orientation", False) else 1.0) if lay.pose else 0.0
         v["frot"][:] = self.model.frames[self.frame_id].placement.rotation
         if lay.pose and self.model.nq == n:  # the target orientation: held at R(q₀) (nq ≠ nv: hold_orientation)
             self.hold_orientation(q0)
@@ -297,6 +299,11 @@ class KinematicQP:
         """R_d ← the end-effector frame's rotation at Pinocchio configuration ``q_config`` (track="pose")."""
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q_config, dtype=np.float64))
         self._v["Rd"][:] = self.data.oMf[self.frame_id].rotation
+
+    def set_obstacles(self, spheres) -> None:
+        """The run's spheres ← ``spheres`` (as many as it has; checked: robots.obstacles.checked_rows): the next
+        update reads them (the lab's dragged obstacles). ValueError naming ``obstacles``."""
+        self._v["obs"][...] = checked_rows(spheres, self._v["obs"].shape[0])
 
     @property
     def orientation_error(self) -> float:
