@@ -1,4 +1,4 @@
-"""Steps/s of every shipped arm on the heart, on the path it takes (fused, or the reference path when
+"""Steps/s of every shipped arm on the heart, on the path it takes (fused; since issue 23 also when
 nq ≠ nv), and of the reference path on the same arm for comparison (issue 15: the cost of nq ≠ nv).
 
     python benchmarks/bench_arms.py [--robots kinova,ur5,panda] [--models qp,sptc-an-foznn] [--steps 10000]

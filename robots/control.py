@@ -7,9 +7,9 @@ At every step k (t_k = k·dt):
     u_k       = x_k  (the paper), or guarded (ours)       (robots.guard; x_k = stepper.applied[:n])
     q_{k+1}   = q_k + dt · u_k                           (forward Euler)
 
-An arm with continuous joints (nq ≠ nv, robots.arms) takes the reference path (the fused step
-assumes nq = nv): q above is then the nv joint coordinates, and Pinocchio's configuration
-``q_config`` (nq) advances by ``pin.integrate(model, q_config, dt · u_k)``.
+An arm with continuous joints (nq ≠ nv, robots.arms): q above is the nv joint coordinates, and
+Pinocchio's configuration ``q_config`` (nq) advances by ``pin.integrate(model, q_config, dt · u_k)``,
+or its compiled copy on the fused path (robots.joint_config; a multi-stage integrator: reference path).
 
 :class:`ExperimentConfig` (``robots.config``) is the ONE home of every experiment parameter, and
 :class:`ExperimentResult` (``robots.results``) the recorded run and its summary; both are
@@ -45,6 +45,7 @@ from solvers.exact import daqp_error
 from . import fused as F
 from .config import JOINT_LIMIT_PRESETS, PAPER_Q_LOWER_DEG, PAPER_Q_UPPER_DEG, ExperimentConfig, is_waypoint_file
 from .fused_loop import SELF_CHECK_TOL, STOP_PLANT, FusedLoop, self_check, supported
+from .joint_config import config_map
 from .loading import arm_key, load_arm
 from .paths import Path, make_path
 from .plant import make_plant
@@ -141,9 +142,10 @@ class Experiment:
         ls = self._ls = self.kqp.extra
         blk = {name: ls[o:o + length] for name, (o, length) in F.loop_blocks(n).items()}
         self.q, self._q_prev, self.qdot = blk["q"], blk["q_prev"], blk["u"]
-        # Pinocchio's configuration: q itself when nq = nv; else its own nq-vector, advanced by
-        # pin.integrate on the reference path (robots.reference), the joint coordinates q alongside
-        self.q_config = self.q if robot.nq == n else self.q0_config.copy()
+        # Pinocchio's configuration: q (nq = nv), else qc (nq; pin.integrate or robots.joint_config)
+        split = robot.nq != n
+        self.q_config = blk["qc"][:robot.nq] if split else self.q
+        blk["qc"][:robot.nq], blk["qmap"][:], ls[F.L_SPLIT] = self.q0_config, config_map(robot.joints), split
         blk["lo"][:], blk["hi"][:] = self.q_lower, self.q_upper
         self.q_lower, self.q_upper = blk["lo"], blk["hi"]  # views: one copy
         self._loop_blocks = blk
@@ -156,8 +158,8 @@ class Experiment:
             ls[slot] = float(value)
         # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
         self._rec: np.ndarray | None = None
-        # the fused step assumes nq = nv: an arm with continuous joints takes the reference path
-        fusable = fused and supported(self.stepper) and robot.nq == n and not tasks  # user tasks: Python rows
+        # nq ≠ nv: fused with a one-stage integrator (no stage configurations); user tasks: Python rows
+        fusable = fused and supported(self.stepper) and (not split or integ.stages == 1) and not tasks
         self._fused = FusedLoop(self.kqp, self.stepper) if fusable else None
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:
@@ -170,7 +172,8 @@ class Experiment:
         than 1e-12 (relative), fall back to the reference path with a logged warning (issue 16)."""
         assert self._fused is not None
         x = np.linspace(0.1, 0.3, self.n)
-        self.fused_check = err = self_check(self.kqp, self._fused._views, self.q0.copy(), x)
+        qc = None if self.q_config is self.q else self.q0_config.copy()
+        self.fused_check = err = self_check(self.kqp, self._fused._views, self.q0.copy(), x, qc)
         if not err <= SELF_CHECK_TOL:
             log.warning("the fused robot step disagrees with Pinocchio %s by %.3g (relative) at the start pose: "
                         "running the reference path instead (slower); please report this Pinocchio version",

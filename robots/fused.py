@@ -48,6 +48,7 @@ from solvers.exact import pack_daqp
 from solvers.integrators import MAX_HISTORY, MAX_STAGES
 
 from .guard import apply_command
+from .joint_config import integrate_config
 from .kinematic_qp import _assemble
 from .paths import path_eval
 from .pointers import f64
@@ -55,10 +56,11 @@ from .tasks.compiled import task_rows
 from .workspace import K_IOTA, K_KP, K_M, K_N, K_NCAP, K_NOBS, K_NX, K_P, K_PATH, K_SIGMA, SEG, seg
 
 # loop-state slots: the configuration, then the readouts, then w, p at stage 0, then the blocks of
-# :func:`loop_blocks` (q, q_prev, u, q⁻, q⁺, the stage q, the stage commands, Δq history, d at stage 0)
+# :func:`loop_blocks` (q, q_prev, u, q⁻, q⁺, the stage q, the stage commands, Δq history, d at stage 0,
+# qc, qmap); L_SPLIT: 1.0 for an arm with nq ≠ nv (qc: Pinocchio's configuration, robots.joint_config)
 (L_DT, L_GUARD, L_ABORT, L_LIMIT_TOL, L_STOP_ON_LIMIT, L_SINGULAR, L_HARD, L_STAGES, L_NHIST, L_KKT,
  L_STEPS, L_K, L_RESIDUAL, L_SIGMA, L_VIOLATION, L_ACTIVE, L_GUARD_STEPS, L_XMAX, L_ERROR,
- L_MODEL_STATUS, L_W0, L_P0, L_HEADER) = (*range(20), 20, 23, 26)
+ L_MODEL_STATUS, L_W0, L_P0, L_SPLIT, L_HEADER) = (*range(20), 20, 23, 26, 27)
 L_TAB = L_HEADER  # the integrator's tableau (solvers.integrators.Integrator.packed), then the blocks
 # what ended a run of steps (0: nothing, go on); NEXT_STAGE: call the next stage of this step
 GO, STOP_SINGULAR_POSE, STOP_MODEL, STOP_NONFINITE_Q, STOP_ABORT, STOP_LIMIT, STOP_END, NEXT_STAGE = range(8)
@@ -74,7 +76,9 @@ S_JD = SEG["jd"]
 
 
 _BLOCKS = (("q", 1), ("q_prev", 1), ("u", 1), ("lo", 1), ("hi", 1), ("qs", 1), ("xs", MAX_STAGES),
-           ("hq", MAX_HISTORY), ("d0", 2))
+           ("hq", MAX_HISTORY), ("d0", 2), ("qc", 2), ("qmap", 1))
+# qc: Pinocchio's configuration (nq ≤ 2 nv) of an arm with continuous joints (nq ≠ nv, robots.arms), the
+# vector the Pinocchio call reads; qmap: per joint coordinate i, where it sits in qc (robots.joint_config)
 
 
 def loop_blocks(n: int) -> dict[str, tuple[int, int]]:
@@ -97,9 +101,9 @@ def loop_size(n: int) -> int:
 
 @njit(cache=True, nogil=True)
 def _blk(ls, n, i):
-    """Block i of :data:`_BLOCKS` (q = 0, q_prev, u, lo, hi, qs, xs, hq, d0) of the loop state."""
+    """Block i of :data:`_BLOCKS` (q = 0, q_prev, u, lo, hi, qs, xs, hq, d0, qc, qmap) of the loop state."""
     at = L_TAB + 2 * MAX_STAGES + MAX_STAGES * MAX_STAGES + MAX_HISTORY
-    mults = (1, 1, 1, 1, 1, 1, MAX_STAGES, MAX_HISTORY, 2)
+    mults = (1, 1, 1, 1, 1, 1, MAX_STAGES, MAX_HISTORY, 2, 2, 1)
     for j in range(i):
         at += mults[j] * n
     return ls[at:at + mults[i] * n]
@@ -190,6 +194,8 @@ def _apply(kws, ls, x):
     ok, viol, active, xmax = apply_command(q, q_prev, x, u, d, ls[L_DT], lo, hi, ls[L_GUARD] != 0.0)
     if not ok:
         return STOP_NONFINITE_Q
+    if ls[L_SPLIT] != 0.0:  # nq ≠ nv: Pinocchio's configuration by its integrate
+        integrate_config(q, u, _blk(ls, n, 9), _blk(ls, n, 10), ls[L_DT])
     nh = int(ls[L_NHIST])
     if nh > 0:  # the multistep term's history: the applied increments Δq = dt·u, newest first
         hq = _blk(ls, n, 7)

@@ -46,7 +46,7 @@ def robot_module(net) -> types.ModuleType:
     src = TEMPLATE.format(name=net.name, stage_module=stage_mod.__name__)
     h = hashlib.sha1(src.encode())
     for f in ("fused.py", "fused_loop.py", "kinematic_qp.py", "paths.py", "guard.py", "workspace.py", "pointers.py",
-              "tasks/compiled.py", "tasks/pose.py", "tasks/rotations.py", "tasks/obstacles.py",
+              "joint_config.py", "tasks/compiled.py", "tasks/pose.py", "tasks/rotations.py", "tasks/obstacles.py",
               "tasks/acceleration.py", "tasks/joint_limits.py"):
         h.update((_HERE / f).read_bytes())
     return codegen.load_source(f"robot_{net.name}", src, h.hexdigest()[:16])

@@ -13,7 +13,8 @@ import pinocchio as pin
 from numba import carray, farray, njit
 
 from . import pointers
-from .fused import GO, L_K, NEXT_STAGE, STOP_MODEL, STOP_NONFINITE_Q, STOP_SINGULAR_POSE, loop_blocks, qp_step
+from .fused import GO, L_K, L_SPLIT, NEXT_STAGE, STOP_MODEL, STOP_NONFINITE_Q, STOP_SINGULAR_POSE, loop_blocks, qp_step
+from .joint_config import config_of
 
 STOP_PLANT = 100  # (Python side only) the plant (robots.plant) failed after the step: the simulation diverged
 
@@ -99,6 +100,13 @@ class FusedLoop:
         self._block = block  # the table points at it: keep it (a reset may allocate a new one)
         return t
 
+    def _pin_q(self, ls: np.ndarray, blocks: dict) -> np.ndarray:
+        """The loop state's vector the Pinocchio call reads: q (nq = nv), else Pinocchio's configuration qc
+        (nq ≠ nv, continuous joints), which the compiled step advances by integrate (robots.fused)."""
+        nq, n = self.kqp.model.nq, self.kqp.n
+        o = blocks["qc" if ls[L_SPLIT] != 0.0 else "q"][0]
+        return ls[o:o + (nq if ls[L_SPLIT] != 0.0 else n)]
+
     def run(self, n: int) -> tuple[int, int, int]:
         compute, model, data = self._pin
         rec = self.rec if self.rec is not None else self._no_rec
@@ -110,10 +118,9 @@ class FusedLoop:
         x = st.y[:nq]
         ls = self.kqp.extra
         blocks = loop_blocks(nq)
-        o = blocks["q"][0]
-        q = ls[o:o + nq]
+        q = self._pin_q(ls, blocks)  # what Pinocchio reads: q, or its configuration qc when nq ≠ nv
         o = blocks["qs"][0]
-        qs = ls[o:o + nq]  # the stage q of a multi-stage integrator
+        qs = ls[o:o + nq]  # the stage q of a multi-stage integrator (nq = nv only: robots.control)
         code = GO
         i = 0
         if st._qp is not None:  # qp: daqp's direct path, bound to this experiment's H and ρ
@@ -178,6 +185,9 @@ class FusedLoop:
         blocks = loop_blocks(nq)
         o = blocks["q"][0]
         q = ls[o:o + nq]
+        qp = self._pin_q(ls, blocks)
+        split = ls[L_SPLIT] != 0.0
+        qc, qmap = (ls[blocks[k][0]:blocks[k][0] + blocks[k][1]] for k in ("qc", "qmap"))
         o = blocks["qs"][0]
         qs = ls[o:o + nq]
         o = blocks["u"][0]
@@ -189,11 +199,14 @@ class FusedLoop:
         if st._qp is not None:
             st._qp.direct.bind(self.kqp.snap.H, self.kqp.snap.rho)
             while i < n and code == GO:
-                compute(model, data, q, x)
+                compute(model, data, qp, x)
                 code = qp_step_t(t, rec)
                 i += 1
-                if code not in not_applied and not advance(u, q):
-                    code = STOP_PLANT
+                if code not in not_applied:
+                    if not advance(u, q):
+                        code = STOP_PLANT
+                    elif split:
+                        config_of(q, qc, qmap)
             return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
         step_fn = self._robot_stage
         nz, block = st.noise, st._noise_block
@@ -209,7 +222,7 @@ class FusedLoop:
                 row0, rows, step = 0, n - i, 0
             used = 0
             for j in range(rows):
-                compute(model, data, q, x)
+                compute(model, data, qp, x)
                 code = step_fn(t, row0 + step * j, rec, 0)
                 s = 1
                 while code == NEXT_STAGE:
@@ -217,8 +230,11 @@ class FusedLoop:
                     code = step_fn(t, row0 + step * j, rec, s)
                     s += 1
                 used += 1
-                if code not in not_applied and not advance(u, q):
-                    code = STOP_PLANT
+                if code not in not_applied:
+                    if not advance(u, q):
+                        code = STOP_PLANT
+                    elif split:
+                        config_of(q, qc, qmap)
                 if code != GO:
                     break
             if st._next_row is not None and not st._sampled:
@@ -248,16 +264,18 @@ def joint_addresses(kqp) -> tuple[np.ndarray, list]:
 SELF_CHECK_TOL = 1e-12  # relative: the fused snapshot reads Pinocchio's Data in place (bit for bit expected)
 
 
-def self_check(kqp, views, q, x) -> float:
+def self_check(kqp, views, q, x, q_config=None) -> float:
     """The fused snapshot's p, J, J̇ at (q, x) against Pinocchio's own API; returns the largest relative
     difference. The fused step reads ``data.J``, ``data.dJ``, ``oMi`` and ``ov`` through raw addresses
     (``_table``), which holds for the Pinocchio versions it was checked on: this is the check that
-    it still holds for the one installed (``robots.control.Experiment`` runs it at the start)."""
+    it still holds for the one installed (``robots.control.Experiment`` runs it at the start).
+    q: the joint coordinates (nv); q_config: Pinocchio's configuration of q (None: q itself, nq = nv)."""
     from .fused import S_DJ, S_J, S_P, snapshot
     from .kinematic_qp import seg
 
     model, data, fid = kqp.model, kqp.data, kqp.frame_id
-    pin.computeJointJacobiansTimeVariation(model, data, q, x)
+    qpin = q if q_config is None else q_config
+    pin.computeJointJacobiansTimeVariation(model, data, qpin, x)
     Jw, dJw, R, tp, ov = views
     snapshot(kqp.ws, q, x, 0.0, Jw, dJw, R, tp, ov, joint_addresses(kqp)[0])
     n = kqp.n

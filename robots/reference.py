@@ -3,10 +3,10 @@
 The same step as the compiled one of ``robots.fused``, written with the Python-level parts:
 ``KinematicQP.update`` (Pinocchio's frame placement, frame Jacobian and its time variation, then
 the eq. (26)–(27) assembly), ``Stepper.step``, ``robots.guard.apply_command``. Kept as the
-reference the fused step is tested against (tests/test_fused.py), and as the path that any model
-without a fused step takes, and any arm with nq ≠ nv (continuous joints, robots.arms): there the
-joint coordinates q (nv) advance by q + dt·u as always (apply_command), and Pinocchio's
-configuration (nq) by ``pin.integrate(model, q, dt·u)``.
+reference the fused step is tested against (tests/test_fused.py, tests/test_fused_nqnv.py), and as
+the path that any model without a fused step takes, and an arm with nq ≠ nv (continuous joints,
+robots.arms) with a multi-stage integrator: there the joint coordinates q (nv) advance by q + dt·u
+as always (apply_command), and Pinocchio's configuration (nq) by ``pin.integrate(model, q, dt·u)``.
 """
 
 from __future__ import annotations

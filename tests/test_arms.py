@@ -172,7 +172,7 @@ def test_urdf_config_needs_an_ee_frame():
 def test_continuous_joints_get_the_velocity_bound_only_and_q_advances_by_pin_integrate():
     cfg = ExperimentConfig(robot="kinova", model="qp", duration=1.0, period=5.0, dt=1e-3, offline=True)
     ex = Experiment(cfg)
-    assert ex._fused is None  # nq ≠ nv: the reference path
+    assert ex._fused is not None  # nq ≠ nv: the fused path too (issue 23; tests/test_fused_nqnv.py)
     assert np.all(ex.kqp.xi1[[0, 3, 5]] == -np.inf) and np.all(ex.kqp.xi2[[0, 3, 5]] == np.inf)
     for q in ([-50.0, 1.3, 1.1, 50.0, 2.0, 0.0], [3.0, 1.3, 1.1, -3.0, 2.0, 1e3]):
         lo, hi, _, _ = ex.kqp.velocity_bounds(q, np.ones(6))
