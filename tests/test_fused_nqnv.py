@@ -76,3 +76,16 @@ def test_multistage_integrator_on_kinova_keeps_the_reference_path(kinova):
     cfg = ExperimentConfig(robot="kinova", model="sptc-an-foznn", duration=0.01, period=5.0, dt=1e-3,
                            integrator="rk4", offline=True)
     assert Experiment(cfg, kinova)._fused is None
+
+
+def test_kinova_fused_with_the_mujoco_plant_is_its_reference_path(kinova):
+    """A plant sets q after each step: qc is then the configuration of q (config_of), as on the reference path."""
+    pytest.importorskip("mujoco")
+    cfg = ExperimentConfig(robot="kinova", model="qp", duration=0.05, period=5.0, dt=1e-3, plant="mujoco",
+                           offline=True)
+    a, b = Experiment(cfg, kinova), Experiment(cfg, kinova, fused=False)
+    assert a._fused is not None and a.plant is not None
+    ra, rb = a.run(), b.run()
+    assert ra.status == rb.status == "done"
+    assert np.array_equal(ra.q, rb.q) and np.array_equal(a.q_config, b.q_config)
+    assert np.array_equal(a.q_config, kinova.configuration(a.q))
