@@ -9,7 +9,7 @@ At every step k (t_k = k·dt):
 
 An arm with continuous joints (nq ≠ nv, robots.arms): q above is the nv joint coordinates, and
 Pinocchio's configuration ``q_config`` (nq) advances by ``pin.integrate(model, q_config, dt · u_k)``,
-or its compiled copy on the fused path (robots.joint_config; a multi-stage integrator: reference path).
+or its compiled copy on the fused path (robots.joint_config), bit for bit.
 
 :class:`ExperimentConfig` (``robots.config``) is the ONE home of every experiment parameter, and
 :class:`ExperimentResult` (``robots.results``) the recorded run and its summary; both are
@@ -158,8 +158,7 @@ class Experiment:
             ls[slot] = float(value)
         # the recording of run(): rows (t, q, u, w, p, ‖ε‖, σ_min), else None (no history kept)
         self._rec: np.ndarray | None = None
-        # nq ≠ nv: fused with a one-stage integrator (no stage configurations); user tasks: Python rows
-        fusable = fused and supported(self.stepper) and (not split or integ.stages == 1) and not tasks
+        fusable = fused and supported(self.stepper) and not tasks  # user tasks: Python rows
         self._fused = FusedLoop(self.kqp, self.stepper) if fusable else None
         self.fused_check: float | None = None  # the fused snapshot vs Pinocchio's API at the start
         if self._fused is not None:

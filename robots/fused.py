@@ -48,7 +48,7 @@ from solvers.exact import pack_daqp
 from solvers.integrators import MAX_HISTORY, MAX_STAGES
 
 from .guard import apply_command
-from .joint_config import integrate_config
+from .joint_config import integrate_config, integrate_joint
 from .kinematic_qp import _assemble
 from .paths import path_eval
 from .pointers import f64
@@ -76,9 +76,11 @@ S_JD = SEG["jd"]
 
 
 _BLOCKS = (("q", 1), ("q_prev", 1), ("u", 1), ("lo", 1), ("hi", 1), ("qs", 1), ("xs", MAX_STAGES),
-           ("hq", MAX_HISTORY), ("d0", 2), ("qc", 2), ("qmap", 1))
+           ("hq", MAX_HISTORY), ("d0", 2), ("qc", 2), ("qmap", 1),
+           ("qsc", 2))
 # qc: Pinocchio's configuration (nq ≤ 2 nv) of an arm with continuous joints (nq ≠ nv, robots.arms), the
-# vector the Pinocchio call reads; qmap: per joint coordinate i, where it sits in qc (robots.joint_config)
+# vector the Pinocchio call reads; qmap: per joint coordinate i, where it sits in qc (robots.joint_config);
+# qsc: the configuration of the stage q (a multi-stage integrator)
 
 
 def loop_blocks(n: int) -> dict[str, tuple[int, int]]:
@@ -101,9 +103,9 @@ def loop_size(n: int) -> int:
 
 @njit(cache=True, nogil=True)
 def _blk(ls, n, i):
-    """Block i of :data:`_BLOCKS` (q = 0, q_prev, u, lo, hi, qs, xs, hq, d0, qc, qmap) of the loop state."""
+    """Block i of :data:`_BLOCKS` (q = 0, q_prev, u, lo, hi, qs, xs, hq, d0, qc, qmap, qsc) of the loop state."""
     at = L_TAB + 2 * MAX_STAGES + MAX_STAGES * MAX_STAGES + MAX_HISTORY
-    mults = (1, 1, 1, 1, 1, 1, MAX_STAGES, MAX_HISTORY, 2, 2, 1)
+    mults = (1, 1, 1, 1, 1, 1, MAX_STAGES, MAX_HISTORY, 2, 2, 1, 2)
     for j in range(i):
         at += mults[j] * n
     return ls[at:at + mults[i] * n]
@@ -302,11 +304,14 @@ def post_stage(kws, sws, s, status, res, rec):
                 xs[i] = sws[o_y0 + i]
         q, qs = _blk(ls, n, 0), _blk(ls, n, 5)
         ra = L_TAB + MAX_STAGES + (s + 1) * MAX_STAGES
+        split = ls[L_SPLIT] != 0.0
         for i in range(n):
             acc = 0.0
             for j in range(s + 1):
                 acc += ls[ra + j] * xs[j * n + i]
             qs[i] = q[i] + dt * acc
+            if split:  # nq ≠ nv: the stage configuration integrate(qc, dt·Σ a x) (robots.joint_config)
+                integrate_joint(_blk(ls, n, 9), _blk(ls, n, 11), _blk(ls, n, 10), i, qs[i], dt * acc)
         # the stage state the network evaluates next is x_{s+1} (now in sws's y): keep it for the sums
         for i in range(n):
             xs[(s + 1) * n + i] = sws[o_x + i]

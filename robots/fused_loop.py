@@ -100,12 +100,13 @@ class FusedLoop:
         self._block = block  # the table points at it: keep it (a reset may allocate a new one)
         return t
 
-    def _pin_q(self, ls: np.ndarray, blocks: dict) -> np.ndarray:
+    def _pin_q(self, ls: np.ndarray, blocks: dict, stage: bool = False) -> np.ndarray:
         """The loop state's vector the Pinocchio call reads: q (nq = nv), else Pinocchio's configuration qc
-        (nq ≠ nv, continuous joints), which the compiled step advances by integrate (robots.fused)."""
-        nq, n = self.kqp.model.nq, self.kqp.n
-        o = blocks["qc" if ls[L_SPLIT] != 0.0 else "q"][0]
-        return ls[o:o + (nq if ls[L_SPLIT] != 0.0 else n)]
+        (nq ≠ nv, continuous joints), which the compiled step advances by integrate (robots.joint_config);
+        ``stage``: those of the stage q (qs, qsc) of a multi-stage integrator."""
+        split = ls[L_SPLIT] != 0.0
+        o = blocks[("qsc" if split else "qs") if stage else ("qc" if split else "q")][0]
+        return ls[o:o + (self.kqp.model.nq if split else self.kqp.n)]
 
     def run(self, n: int) -> tuple[int, int, int]:
         compute, model, data = self._pin
@@ -119,8 +120,7 @@ class FusedLoop:
         ls = self.kqp.extra
         blocks = loop_blocks(nq)
         q = self._pin_q(ls, blocks)  # what Pinocchio reads: q, or its configuration qc when nq ≠ nv
-        o = blocks["qs"][0]
-        qs = ls[o:o + nq]  # the stage q of a multi-stage integrator (nq = nv only: robots.control)
+        qs = self._pin_q(ls, blocks, stage=True)  # the stage q of a multi-stage integrator (or its qsc)
         code = GO
         i = 0
         if st._qp is not None:  # qp: daqp's direct path, bound to this experiment's H and ρ
@@ -188,8 +188,7 @@ class FusedLoop:
         qp = self._pin_q(ls, blocks)
         split = ls[L_SPLIT] != 0.0
         qc, qmap = (ls[blocks[k][0]:blocks[k][0] + blocks[k][1]] for k in ("qc", "qmap"))
-        o = blocks["qs"][0]
-        qs = ls[o:o + nq]
+        qs = self._pin_q(ls, blocks, stage=True)
         o = blocks["u"][0]
         u = ls[o:o + nq]
         advance = plant.advance

@@ -21,6 +21,23 @@ def config_map(joints) -> list[float]:
     return [float(-(j.idx_q + 1)) if j.kind == "continuous" else float(j.idx_q) for j in joints]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def integrate_joint(qc, out, qmap, i, qi, w):
+    """Joint coordinate i of out ← integrate(qc, v) with v_i = w, given q_i + w = qi (see below)."""
+    j = int(qmap[i])
+    if j >= 0:
+        out[j] = qi
+        return
+    c = -j - 1
+    ca, sa = qc[c], qc[c + 1]
+    co, si = math.cos(w), math.sin(w)
+    o0 = co * ca - si * sa
+    o1 = si * ca + co * sa
+    f = (3.0 - (o0 * o0 + o1 * o1)) / 2.0
+    out[c] = o0 * f
+    out[c + 1] = o1 * f
+
+
 @njit(cache=True, nogil=True)
 def integrate_config(q, u, qc, qmap, dt):
     """qc ← integrate(qc, dt·u), joint by joint, after the update q ← q + dt·u.
@@ -30,19 +47,7 @@ def integrate_config(q, u, qc, qmap, dt):
     (c, s) ← (cos ω c − sin ω s, sin ω c + cos ω s), then its first-order renormalisation
     (c, s) ← (c, s)·(3 − (c² + s²))/2."""
     for i in range(q.shape[0]):
-        j = int(qmap[i])
-        if j >= 0:
-            qc[j] = q[i]
-            continue
-        c = -j - 1
-        ca, sa = qc[c], qc[c + 1]
-        w = u[i] * dt
-        co, si = math.cos(w), math.sin(w)
-        o0 = co * ca - si * sa
-        o1 = si * ca + co * sa
-        f = (3.0 - (o0 * o0 + o1 * o1)) / 2.0
-        qc[c] = o0 * f
-        qc[c + 1] = o1 * f
+        integrate_joint(qc, qc, qmap, i, q[i], u[i] * dt)
 
 
 @njit(cache=True, nogil=True)

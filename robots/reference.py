@@ -4,9 +4,9 @@ The same step as the compiled one of ``robots.fused``, written with the Python-l
 ``KinematicQP.update`` (Pinocchio's frame placement, frame Jacobian and its time variation, then
 the eq. (26)–(27) assembly), ``Stepper.step``, ``robots.guard.apply_command``. Kept as the
 reference the fused step is tested against (tests/test_fused.py, tests/test_fused_nqnv.py), and as
-the path that any model without a fused step takes, and an arm with nq ≠ nv (continuous joints,
-robots.arms) with a multi-stage integrator: there the joint coordinates q (nv) advance by q + dt·u
-as always (apply_command), and Pinocchio's configuration (nq) by ``pin.integrate(model, q, dt·u)``.
+the path that any model without a fused step takes. An arm with nq ≠ nv (continuous joints,
+robots.arms): the joint coordinates q (nv) advance by q + dt·u as always (apply_command), and
+Pinocchio's configuration (nq) by ``pin.integrate(model, q, dt·u)`` (a stage's: by dt·Σ_j a_j x_j).
 """
 
 from __future__ import annotations
@@ -47,9 +47,12 @@ def reference_step(ex: Experiment) -> None:
 
             def stage_snap(ts, y):
                 a = integ.a[len(xs)]
-                qs = ex.q + cfg.dt * sum((a[j] * xs[j] for j in range(len(xs))), np.zeros(n))
+                dq = cfg.dt * sum((a[j] * xs[j] for j in range(len(xs))), np.zeros(n))
+                qs = ex.q + dq
                 xs.append(y[:n].copy())
-                return ex.kqp.update(qs, y[:n], ts)
+                if ex.q_config is ex.q:
+                    return ex.kqp.update(qs, y[:n], ts)
+                return ex.kqp.update(pin.integrate(ex.robot.model, ex.q_config, dq), y[:n], ts, qs)  # nq ≠ nv
 
             ex.residual = st.step(snap, t, stage_snap)
     except solvers.SolverError as exc:
@@ -58,7 +61,7 @@ def reference_step(ex: Experiment) -> None:
     x = st.y_prev[:n]  # == st.applied[:n], the controller's q̇ (forward Euler, the paper)
     if integ.stages > 1 or integ.beta:
         if integ.stages > 1:  # back to the snapshot at (q_k, x_k, t_k): the readouts and d are stage 0's
-            snap = ex.kqp.update(ex.q, x, t)
+            snap = ex.kqp.update(ex.q_config, x, t, ex.q)
             x = sum((integ.b[s] * xs[s] for s in range(integ.stages)), np.zeros(n))
         hq = ex._loop_blocks["hq"]  # the multistep term on the applied increments Δq = dt·u, newest first
         nh = len(integ.beta)

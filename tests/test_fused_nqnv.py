@@ -71,11 +71,18 @@ def test_kinova_fused_guard_and_reset(kinova):
     assert np.array_equal(ra.q, rb.q) and np.array_equal(a.q_config, b.q_config)
 
 
-def test_multistage_integrator_on_kinova_keeps_the_reference_path(kinova):
-    """rk4's stage configurations are not written by the fused step for nq ≠ nv: the reference path."""
-    cfg = ExperimentConfig(robot="kinova", model="sptc-an-foznn", duration=0.01, period=5.0, dt=1e-3,
-                           integrator="rk4", offline=True)
-    assert Experiment(cfg, kinova)._fused is None
+@pytest.mark.parametrize("integrator", ["rk4", "taylor-zhang"])
+def test_kinova_multistage_and_multistep_integrators(kinova, integrator):
+    """rk4's stage configurations integrate(qc, dt·Σ_j a_j x_j) (both paths), the multistep term: the
+    fused path is the reference path, bit for bit."""
+    cfg = ExperimentConfig(robot="kinova", model="sptc-an-foznn", duration=0.1, period=5.0, dt=1e-4,
+                           integrator=integrator, offline=True)
+    a, b = Experiment(cfg, kinova), Experiment(cfg, kinova, fused=False)
+    assert a._fused is not None
+    ra, rb = a.run(), b.run()
+    assert ra.status == rb.status == "done"
+    assert np.array_equal(ra.q, rb.q) and np.array_equal(a.q_config, b.q_config)
+    assert np.allclose(a.q_config, kinova.configuration(a.q), atol=1e-12, rtol=0)
 
 
 def test_kinova_fused_with_the_mujoco_plant_is_its_reference_path(kinova):
