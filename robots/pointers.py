@@ -24,6 +24,7 @@ def _f64_pointer(typingctx, addr):
     return sig, codegen
 
 
+# (alike _f64_pointer by shape: one @intrinsic per pointer type, a fixed typing signature each, kept explicit)
 @intrinsic
 def _i64_pointer(typingctx, addr):
     """An int64* from an address (int64)."""

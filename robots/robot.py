@@ -129,18 +129,28 @@ class Robot:
                          for n in self.urdf.actuated_joint_names])
 
 
+def package_file(uri: str, package_dirs: tuple[str, ...]) -> str | None:
+    """package://pkg/rest → <dir>/pkg/rest or <dir>/rest, the first that exists over ``package_dirs``
+    (as joined, not made absolute); None if none exists. One home for the mesh viewer's handler below and
+    the MuJoCo scene's resolver (robots.plant.scene)."""
+    rest = uri[len("package://") :]
+    tail = rest.split("/", 1)[1] if "/" in rest else rest
+    for d in package_dirs:
+        for cand in (os.path.join(d, rest), os.path.join(d, tail)):
+            if os.path.isfile(cand):
+                return cand
+    return None
+
+
 def _package_handler(package_dirs: tuple[str, ...], urdf_path: str) -> Callable[[str], str]:
     """yourdfpy filename handler: package://pkg/rest → <dir>/pkg/rest or <dir>/rest, first that exists."""
     import yourdfpy
 
     def handler(fname: str) -> str:
         if fname.startswith("package://"):
-            rest = fname[len("package://") :]
-            tail = rest.split("/", 1)[1] if "/" in rest else rest
-            for d in package_dirs:
-                for cand in (os.path.join(d, rest), os.path.join(d, tail)):
-                    if os.path.isfile(cand):
-                        return cand
+            cand = package_file(fname, package_dirs)
+            if cand is not None:
+                return cand
         return yourdfpy.filename_handler_magic(fname, dir=os.path.dirname(urdf_path))
 
     return handler

@@ -347,6 +347,22 @@ def simulate(problem: TVQP, model: str = "sptc-an-foznn", dt: float = 1e-3, t_en
                {"integrator": stepper.integrator.name})
 
 
+def _ode_stepper(integrator: str, problem: TVQP, model: str, dt: float, nz: Noise, seed: int, y0,
+                 params) -> Stepper:
+    """A reset ``Stepper`` for an ODE integrator that calls the network's ``derivative`` (rk45 here,
+    backward-euler in stiff.py); ValueError for white noise or a model with no ODE (qp)."""
+    form = nz.kernel_form()
+    if form is not None and form[2] != 0.0:
+        raise ValueError(f"integrator {integrator!r} cannot run with white noise ({nz.describe()}): an adaptive step "
+                         "has no meaning against a per-step random sample; use noise none, constant or cos, or a "
+                         "fixed-step integrator (euler, rk4, taylor-zhang)")
+    st = Stepper(model, problem.dims, dt, params, nz, seed)
+    if not st.spec.is_network:
+        raise ValueError(f"integrator {integrator!r} integrates a network's ODE; qp has none (use integrator euler)")
+    st.reset(y0)
+    return st
+
+
 def _simulate_ivp(problem: TVQP, model: str, dt: float, times: np.ndarray, nz: Noise, seed: int, y0, params,
                   rtol: float, atol: float) -> Run:
     """``simulate`` with scipy's adaptive RK45 (Dormand–Prince); the network's ẏ is its compiled ``derivative``.
@@ -359,15 +375,7 @@ def _simulate_ivp(problem: TVQP, model: str, dt: float, times: np.ndarray, nz: N
     for name, v in (("rtol", rtol), ("atol", atol)):
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-    form = nz.kernel_form()
-    if form is not None and form[2] != 0.0:
-        raise ValueError(f"integrator 'rk45' cannot run with white noise ({nz.describe()}): an adaptive step has no "
-                         "meaning against a per-step random sample; use noise none, constant or cos, or a "
-                         "fixed-step integrator (euler, rk4, taylor-zhang)")
-    st = Stepper(model, problem.dims, dt, params, nz, seed)
-    if not st.spec.is_network:
-        raise ValueError("integrator 'rk45' integrates a network's ODE; qp has none (use integrator euler)")
-    st.reset(y0)
+    st = _ode_stepper("rk45", problem, model, dt, nz, seed, y0, params)
     state = st._state
     y_prev = st.y_prev
 

@@ -54,21 +54,13 @@ def simulate_stiff(problem, model: str, dt: float, times: np.ndarray, nz, seed: 
     """``solvers.simulate`` with ``integrator`` "backward-euler" (called from there; a Run). rtol/atol are
     unused (a fixed-step method; accepted so that simulate's signature serves every ODE integrator)."""
     from .kkt import evaluate
-    from .stepping import DivergenceError, Run, Stepper
+    from .stepping import DivergenceError, Run, _ode_stepper
 
     if integrator not in STIFF_INTEGRATORS:
         raise ValueError(f"unknown stiff integrator {integrator!r}; valid: {', '.join(STIFF_INTEGRATORS)}")
 
     del rtol, atol
-    form = nz.kernel_form()
-    if form is not None and form[2] != 0.0:
-        raise ValueError(f"integrator {integrator!r} cannot run with white noise ({nz.describe()}): an adaptive step "
-                         "has no meaning against a per-step random sample; use noise none, constant or cos, or a "
-                         "fixed-step integrator (euler, rk4, taylor-zhang)")
-    st = Stepper(model, problem.dims, dt, params, nz, seed)
-    if not st.spec.is_network:
-        raise ValueError(f"integrator {integrator!r} integrates a network's ODE; qp has none (use integrator euler)")
-    st.reset(y0)
+    st = _ode_stepper(integrator, problem, model, dt, nz, seed, y0, params)
     state, y_prev = st._state, st.y_prev
 
     snap: list = [None, None]  # (t, snapshot): every Newton evaluation of a step is at the same t

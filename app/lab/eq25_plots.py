@@ -11,7 +11,7 @@ import numpy as np
 import viser
 
 from .history import positive
-from .plots import Chart, _line, _marker, decade_ticks, with_marker
+from .plots import Chart, _line, _marker, decade_ticks, dock_under_controls, with_marker
 
 STATE_TICKS = ((-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5), ("−1.5", "−1", "−0.5", "0", "0.5", "1", "1.5"), (-1.6, 1.6))
 
@@ -19,6 +19,7 @@ STATE_TICKS = ((-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5), ("−1.5", "−1", "−0.
 class Eq25Plots:
     """Four tabs: x₁, x₂ (with x*), ‖ε‖ and |x − x*| (log)."""
 
+    # (its tabs are alike Plots' by shape: each tab is a declaration, its own chart and title)
     def __init__(self, server: viser.ViserServer, height: int = 300):
         gui = server.gui
         self.panel = gui.add_panel()
@@ -32,10 +33,7 @@ class Eq25Plots:
             self.error = Chart(gui, "max_i |x_i − x*_i| (log)", height)
 
     def dock(self, gui, width: int = 620) -> None:
-        main = gui.main_panel
-        main.dock_right()
-        main.set_width(width)
-        self.panel.dock_below(main)
+        dock_under_controls(gui, self.panel, width)
 
     def update(self, view: dict, names: list[str], colors: list[str], t_c: float) -> None:
         """Redraw from a history view (``Eq25Runs.history``: q = x per run, w[:, :2] = x*)."""

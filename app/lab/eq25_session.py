@@ -22,13 +22,15 @@ from robots.control import ExperimentConfig
 
 from .eq25_runs import Eq25Runs
 from .errors import ErrorLog
+from .netparams import live_vector
 from .session import SPEEDS
+from .stepping import PlayCommands
 
 Source = Callable[[], tuple[ExperimentConfig, list[str]]]
 COMMANDS = ("toggle_play", "play", "pause", "reset", "single_step", "set_speed", "set_loop", "set_model_args")
 
 
-class Eq25Session:
+class Eq25Session(PlayCommands):
     """The runs of the eq. (25) page and their pacing (see the module docstring)."""
 
     def __init__(self, source: Source, *, clock: Callable[[], float] = time.monotonic, speed: str = "1×",
@@ -92,25 +94,7 @@ class Eq25Session:
         return self.runs.t if self.runs is not None else 0.0
 
     # ------------------------------------------------------------ commands (stepping thread)
-    def toggle_play(self) -> None:
-        self.pause() if self.playing else self.play()
-
-    def play(self) -> None:
-        self.playing, self._last = True, None
-        self.version += 1
-
-    def pause(self) -> None:
-        self.playing = False
-        self.version += 1
-
-    def set_speed(self, speed: str) -> None:
-        if speed not in SPEEDS:
-            raise ValueError(f"speed must be one of {', '.join(SPEEDS)}; got {speed!r}")
-        self.speed, self._owed = speed, 0.0
-
-    def set_loop(self, loop: bool) -> None:
-        self.loop = bool(loop)
-
+    # (toggle_play, play, pause, set_speed, set_loop: app.lab.stepping.PlayCommands, shared with Session)
     def single_step(self, n: int = 1) -> None:
         self.playing = False
         self._single += int(n)
@@ -119,8 +103,6 @@ class Eq25Session:
         """A network's own parameters changed live (app.lab.netparams): written into its Stepper's
         parameter vector ``prm`` (no recompile), the run goes on; a refused value warns and changes
         nothing; a vector of another size starts a new run (as the robot page's Session)."""
-        from solvers.models import resolve
-
         args = tuple(sorted(args))
         if self.runs is None:
             return
@@ -129,18 +111,10 @@ class Eq25Session:
             for run in self.runs.runs:
                 if run.model != model:
                     continue
-                c = dataclasses.replace(run.config, model_args=args)
-                st = run.stepper
-                try:
-                    vec = resolve(st.spec, c.model_params(), st.noise.bound, st.dt)
-                except ValueError as exc:
-                    self.warning = f"⚠️ **Not applied** — {exc}. Keeping the previous values."
-                    self.version += 1
+                got = live_vector(self, run.config, run.stepper, args)
+                if got is None:
                     return
-                if vec.size != st.prm.size:
-                    self.mark_dirty()
-                    return
-                todo.append((run, c, vec))
+                todo.append((run, *got))
             for run, c, vec in todo:
                 run.stepper.prm[:] = vec
                 run.stepper.params = c.model_params()
@@ -231,11 +205,7 @@ class Eq25Session:
 
     def advance(self, now: float | None = None) -> None:
         """One frame: the queued commands, pending settings, then the paced steps."""
-        now = self.clock() if now is None else now
-        self.frames += 1
-        while self._commands:
-            name, args = self._commands.popleft()
-            getattr(self, name)(*args)
+        now = self._begin_frame(now)
         if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
             self.apply_settings()
         wall_dt = 0.0 if self._last is None else min(now - self._last, 0.1)

@@ -31,17 +31,14 @@ from .eq25_session import Eq25Session
 from .errors import ErrorLog
 from .montecarlo_panel import MonteCarloPanel
 from .netparams import NetParams, header_lines, shared_names
+from .panel_parts import build_groups_and_readouts, net_param_changed, zeta_rule
+from .push import push_notices
 from .readouts import display_name, model_color
-from .runs import noise_bound
 from .session import SPEEDS
 
 PROBLEM_OPTIONS = {"robot": "robot (§5)", "eq25": "eq. (25) (§4)"}  # the Problem dropdown: value → text
 PLOT_POINTS = 400  # per series and chart (decimated history rows)
 HEADER = "**TVQP lab** · the paper's eq. (25): the §4 numerical example, live (no robot)"
-
-
-def _zeta_rule(cfg: ExperimentConfig) -> float:
-    return solvers.ModelParams().zeta_factor * noise_bound(cfg)
 
 
 def problem_dropdown(gui, problem: str, guard: C.Guard, on_pick) -> object:
@@ -96,7 +93,7 @@ class Eq25Lab:
         self.md_status = gui.add_markdown("starting…")
         self.md_warning = gui.add_markdown("")
         self.md_refused = gui.add_markdown("", visible=False)
-        self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": _zeta_rule})
+        self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": zeta_rule})
         guard = self.controls.guard
         self.dd_problem = problem_dropdown(gui, "eq25", guard, self._pick_problem)
         with gui.add_folder("Run"):
@@ -114,15 +111,7 @@ class Eq25Lab:
                               for m in solvers.MODELS}
         self.netparams = NetParams(gui, guard, shared_names(s.name for s in self.specs), self._on_net_param,
                                    {cfg.model: dict(cfg.model_args)} if cfg.model_args else None)
-        for group in C.groups(self.specs):
-            if group != C.EXPERIMENT_GROUP:
-                with gui.add_folder(group):
-                    self.controls.build(group)
-        with gui.add_folder("Readouts"):
-            self.tx_time = gui.add_text("Sim time [s]", "0", disabled=True)
-            self.tx_rate = gui.add_text("Solver steps/s", "0", disabled=True)
-            self.tx_rtf = gui.add_text("Real-time factor", "0", disabled=True)
-            self.md_runs = gui.add_markdown("")
+        build_groups_and_readouts(self, gui)
         self.montecarlo = MonteCarloPanel(gui, self._settings, guard, montecarlo, self._show_error, expand=True)
         with gui.add_folder("Log", expand_by_default=False):
             self.md_log = gui.add_markdown("no errors")
@@ -135,15 +124,7 @@ class Eq25Lab:
         self.cb_loop.on_update(lambda _e: self.session.post("set_loop", bool(self.cb_loop.value)))
         C.guard_dropdown(self.dd_speed, lambda: self.session.post("set_speed", self.dd_speed.value), guard)
 
-    def _on_net_param(self, model: str) -> None:
-        """A network's own parameter changed (app.lab.netparams): live into its runs, or a new run."""
-        session = getattr(self, "session", None)
-        if session is None:
-            return
-        if self.netparams.live and model in session.models:
-            session.post("set_model_args", model, self.netparams.all_args().get(model, ()))
-        else:
-            session.mark_dirty()
+    _on_net_param = net_param_changed
 
     def _pick_problem(self, problem: str) -> None:
         if problem != "eq25":
@@ -224,22 +205,7 @@ class Eq25Lab:
                       + C.status_line(c, self.specs) + "".join(f"  \n{line}" for line in nets))
             if status != self.md_status.content:
                 self.md_status.content = status
-        warning = "  \n".join(w for w in (s.compiling, s.warning) if w)
-        if self.log.count:
-            warning = (warning + "  \n" if warning else "") + f"⚠️ error (see Log): {self.log.summaries(1)[0]}"
-            if self.log.count != self._errors_seen:
-                self.md_log.content = "\n\n".join(self.log.summaries(5))
-        self._errors_seen = self.log.count
-        if warning != self.md_warning.content:
-            self.md_warning.content = warning
-        ref = self.controls.guard
-        if ref.count:
-            text = f"↩️ refused {ref.count} invalid value(s), reverted; latest: {ref.latest[-1]}"
-            if text != self.md_refused.content:
-                self.md_refused.content, self.md_refused.visible = text, True
-        label = "Pause" if s.playing else "Play"
-        if self.btn_play.label != label:
-            self.btn_play.label = label
+        push_notices(self)
         if c is None:
             return
         self.tx_time.value = f"{s.sim_time:.3f} / {c.duration:g}"

@@ -19,18 +19,14 @@ from . import layout as L
 from .eq25_view import problem_dropdown
 from .montecarlo_panel import MonteCarloPanel
 from .netparams import NetParams, shared_names
+from .panel_parts import build_groups_and_readouts, net_param_changed, zeta_rule
 from .plots import JOINT_MODES, WINDOWS
-from .runs import noise_bound
 from .scenario import ScenarioMenu
 from .scene import display_name
 from .session import SPEEDS
 from .stability import StabilityPanel
 from .startpose import StartPose
 from .uploads import UPLOAD_OFF
-
-
-def _zeta_rule(cfg: ExperimentConfig) -> float:
-    return solvers.ModelParams().zeta_factor * noise_bound(cfg)
 
 
 class LabGui:
@@ -46,7 +42,7 @@ class LabGui:
             self.html_scores = gui.add_html("")  # the runs by ‖p − w‖, in their colours (readouts.scoreboard_html)
         self.md_warning = gui.add_markdown("")
         self.md_refused = gui.add_markdown("", visible=False)  # values refused from a browser (reverted)
-        self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": _zeta_rule})
+        self.controls = C.Controls(gui, self.specs, cfg, self.mark_dirty, auto_values={"zeta": zeta_rule})
         self.switch_to: str | None = None  # the Problem dropdown: "eq25" asks the loop for that page (eq25_switch)
         self.dd_problem = problem_dropdown(gui, "robot", self.controls.guard, self._pick_problem)
         with gui.add_folder("Run"):
@@ -77,15 +73,7 @@ class LabGui:
             self.dd_window = gui.add_dropdown("Plot window", WINDOWS, initial_value=WINDOWS[0])
             self.dd_joints = gui.add_dropdown("Joint plot", JOINT_MODES, initial_value=JOINT_MODES[0])
             self.dd_joint_model = gui.add_dropdown("Joints of", tuple(models), initial_value=models[0])
-        for group in C.groups(self.specs):
-            if group != C.EXPERIMENT_GROUP:
-                with gui.add_folder(group):
-                    self.controls.build(group)
-        with gui.add_folder("Readouts"):
-            self.tx_time = gui.add_text("Sim time [s]", "0", disabled=True)
-            self.tx_rate = gui.add_text("Solver steps/s", "0", disabled=True)
-            self.tx_rtf = gui.add_text("Real-time factor", "0", disabled=True)
-            self.md_runs = gui.add_markdown("")
+        build_groups_and_readouts(self, gui)
         self.stability = StabilityPanel(gui)
         with gui.add_folder("Export", expand_by_default=False):
             for kind, text in (("csv", "Download data (CSV)"), ("npz", "Download data (NPZ)"),
@@ -147,15 +135,7 @@ class LabGui:
         if problem != "robot":
             self.switch_to = problem  # the loop (app.lab.eq25_switch) builds that page
 
-    def _on_net_param(self, model: str) -> None:
-        """A network's own parameter changed (app.lab.netparams): live into its runs, or a new run."""
-        session = getattr(self, "session", None)
-        if session is None:
-            return
-        if self.netparams.live and model in session.models:
-            session.post("set_model_args", model, self.netparams.all_args().get(model, ()))
-        else:
-            session.mark_dirty()
+    _on_net_param = net_param_changed
 
     def _paper_preset(self) -> None:
         """Every parameter back to its default: the controls', and the networks' own (app.lab.netparams)."""

@@ -40,6 +40,27 @@ from .controls import Guard
 LOG_DECADES = 2.0  # a log slider from this many decades of range (the issue: "two or more decades")
 
 
+
+def live_vector(session, config, stepper, args: tuple):
+    """``(config with model_args=args, its parameter vector)`` for a live change (``set_model_args`` of both
+    sessions), or None: a refused value sets ``session.warning`` (nothing changes), a vector of another
+    size marks the session dirty (a new run)."""
+    import dataclasses
+
+    from solvers.models import resolve
+
+    c = dataclasses.replace(config, model_args=args)
+    try:
+        vec = resolve(stepper.spec, c.model_params(), stepper.noise.bound, stepper.dt)
+    except ValueError as exc:
+        session.warning = f"⚠️ **Not applied** — {exc}. Keeping the previous values."
+        session.version += 1
+        return None
+    if vec.size != stepper.prm.size:
+        session.mark_dirty()
+        return None
+    return c, vec
+
 def control_kind(p: Param) -> str:
     """"slider", "log" (a slider over log₁₀ v) or "number" (an open-ended range)."""
     if not (math.isfinite(p.lo) and math.isfinite(p.hi)):

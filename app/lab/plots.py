@@ -106,6 +106,14 @@ def _marker() -> up.Series:
     return up.Series(label="t_c", stroke="#888888", width=1.5, dash=(4.0, 4.0), points=up.Series_Points(show=False))
 
 
+def dock_under_controls(gui, panel, width: int) -> None:
+    """The control panel docked right at ``width`` px, ``panel`` (the chart tabs) below it: both labs' layout."""
+    main = gui.main_panel
+    main.dock_right()
+    main.set_width(width)
+    panel.dock_below(main)
+
+
 class Plots:
     """The charts in a panel of tabs, docked under the control panel."""
 
@@ -122,10 +130,7 @@ class Plots:
             self.joints = Chart(gui, "joint angles", height)
 
     def dock(self, gui, width: int = 440) -> None:
-        main = gui.main_panel
-        main.dock_right()
-        main.set_width(width)
-        self.panel.dock_below(main)
+        dock_under_controls(gui, self.panel, width)
 
     def update(self, view: dict, names: list[str], colors: list[str], t_c: float, joints: dict) -> None:
         """Redraw from a history view (decimated rows) for the runs named ``names``."""

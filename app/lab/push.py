@@ -19,6 +19,28 @@ from .plots import PLOT_POINTS, WINDOWS
 from .scene import TRAIL_SEGMENTS, display_name, model_color
 
 
+def push_notices(lab) -> None:
+    """The warning line (compiling, session warning, the latest error), the Log, the refused-values note and
+    the Play/Pause label, each written only when it changed: the arm lab's and the eq. (25) lab's alike."""
+    s = lab.session
+    warning = "  \n".join(w for w in (s.compiling, s.warning) if w)
+    if lab.log.count:
+        warning = (warning + "  \n" if warning else "") + f"⚠️ error (see Log): {lab.log.summaries(1)[0]}"
+        if lab.log.count != lab._errors_seen:
+            lab.md_log.content = "\n\n".join(lab.log.summaries(5))
+    lab._errors_seen = lab.log.count
+    if warning != lab.md_warning.content:
+        lab.md_warning.content = warning
+    ref = lab.controls.guard
+    if ref.count:
+        text = f"↩️ refused {ref.count} invalid value(s), reverted; latest: {ref.latest[-1]}"
+        if text != lab.md_refused.content:
+            lab.md_refused.content, lab.md_refused.visible = text, True
+    label = "Pause" if s.playing else "Play"
+    if lab.btn_play.label != label:
+        lab.btn_play.label = label
+
+
 class LabPush:
     """Mixin of :class:`app.lab.view.Lab`: ``push()`` and what it sends."""
 
@@ -158,22 +180,7 @@ class LabPush:
             status += "  \n" + "  \n".join(nets)
         if status != self.md_status.content:
             self.md_status.content = status
-        warning = "  \n".join(w for w in (s.compiling, s.warning) if w)
-        if self.log.count:
-            warning = (warning + "  \n" if warning else "") + f"⚠️ error (see Log): {self.log.summaries(1)[0]}"
-            if self.log.count != self._errors_seen:
-                self.md_log.content = "\n\n".join(self.log.summaries(5))
-        self._errors_seen = self.log.count
-        if warning != self.md_warning.content:
-            self.md_warning.content = warning
-        ref = self.controls.guard
-        if ref.count:
-            text = f"↩️ refused {ref.count} invalid value(s), reverted; latest: {ref.latest[-1]}"
-            if text != self.md_refused.content:
-                self.md_refused.content, self.md_refused.visible = text, True
-        label = "Pause" if s.playing else "Play"
-        if self.btn_play.label != label:
-            self.btn_play.label = label
+        push_notices(self)
         self.tx_time.value = f"{s.sim_time:.3f} / {c.duration:g}"
         self.tx_rate.value = f"{s.steps_rate:,.0f}"
         self.tx_rtf.value = f"{s.rtf:.3f}" + ("" if s.playing else " (paused)")

@@ -42,6 +42,7 @@ from robots.loading import load_robot
 
 from .errors import ErrorLog
 from .history import History
+from .netparams import live_vector
 from .netupload import SessionUploads
 from .robot_loads import RobotLoads
 from .runs import Run, consistency_warnings, stability_notes
@@ -207,25 +208,7 @@ class Session(RobotLoads, Stepping, SessionUploads):
         self.remote = None  # step in process from now on
 
     # ------------------------------------------------------------ commands (loop thread)
-    def toggle_play(self) -> None:
-        self.play() if not self.playing else self.pause()
-
-    def play(self) -> None:
-        self.playing, self._last = True, None
-        self.version += 1
-
-    def pause(self) -> None:
-        self.playing = False
-        self.version += 1
-
-    def set_speed(self, speed: str) -> None:
-        if speed not in SPEEDS:
-            raise ValueError(f"speed must be one of {', '.join(SPEEDS)}; got {speed!r}")
-        self.speed, self._owed = speed, 0.0
-
-    def set_loop(self, loop: bool) -> None:
-        self.loop = bool(loop)
-
+    # (toggle_play, play, pause, set_speed, set_loop: stepping.PlayCommands, shared with Eq25Session)
     def set_obstacles(self, obstacles) -> None:
         """The running experiments take the spheres of ``obstacles`` (an app.lab.obstacles.ObstacleSet, ours)."""
         from .obstacles import apply_to_runs
@@ -314,26 +297,16 @@ class Session(RobotLoads, Stepping, SessionUploads):
         """A network's own parameters changed live (app.lab.netparams): written into the parameter
         vector ``prm`` of its runs, here and in the stepping process; the runs go on (no recompile).
         A value the network refuses warns and changes nothing; a vector of another size starts a new run."""
-        from solvers.models import resolve
-
         args = tuple(sorted(args))
         with self.lock:
             todo = []
             for i, run in enumerate(self.runs):
                 if run.model != model:
                     continue
-                c = dataclasses.replace(run.exp.config, model_args=args)
-                st = run.exp.stepper
-                try:
-                    vec = resolve(st.spec, c.model_params(), st.noise.bound, st.dt)
-                except ValueError as exc:
-                    self.warning = f"⚠️ **Not applied** — {exc}. Keeping the previous values."
-                    self.version += 1
+                got = live_vector(self, run.exp.config, run.exp.stepper, args)
+                if got is None:
                     return
-                if vec.size != st.prm.size:
-                    self.mark_dirty()
-                    return
-                todo.append((i, run, c, vec))
+                todo.append((i, run, *got))
             if not todo:
                 return
             for i, run, c, vec in todo:

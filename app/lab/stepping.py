@@ -20,7 +20,41 @@ SAMPLES_PER_SECOND = 100  # history rows per simulated second after EARLY_STEPS
 startup_log = logging.getLogger("app.lab.startup")  # compile progress and the first step (server: INFO)
 
 
-class Stepping:
+class PlayCommands:
+    """Mixin of the arm lab's Session and the eq. (25) lab's Eq25Session: the play/pause/speed/loop
+    commands and the start of a frame, one home for both (each session has ``playing``, ``version``,
+    ``speed``, ``loop``, ``_last``, ``_owed``, ``frames``, ``_commands`` and ``clock``)."""
+
+    def toggle_play(self) -> None:
+        self.pause() if self.playing else self.play()
+
+    def play(self) -> None:
+        self.playing, self._last = True, None
+        self.version += 1
+
+    def pause(self) -> None:
+        self.playing = False
+        self.version += 1
+
+    def set_speed(self, speed: str) -> None:
+        if speed not in SPEEDS:
+            raise ValueError(f"speed must be one of {', '.join(SPEEDS)}; got {speed!r}")
+        self.speed, self._owed = speed, 0.0
+
+    def set_loop(self, loop: bool) -> None:
+        self.loop = bool(loop)
+
+    def _begin_frame(self, now: float | None) -> float:
+        """Count the frame and run the queued commands; returns ``now`` (the clock's time if None)."""
+        now = self.clock() if now is None else now
+        self.frames += 1
+        while self._commands:
+            name, args = self._commands.popleft()
+            getattr(self, name)(*args)
+        return now
+
+
+class Stepping(PlayCommands):
     """Mixin of :class:`app.lab.session.Session`: ``advance()`` and the steps it takes."""
 
     @property
@@ -106,11 +140,7 @@ class Stepping:
 
     def advance(self, now: float | None = None) -> None:
         """One frame: run the queued commands, apply pending settings, step the runs (paced)."""
-        now = self.clock() if now is None else now
-        self.frames += 1
-        while self._commands:
-            name, args = self._commands.popleft()
-            getattr(self, name)(*args)
+        now = self._begin_frame(now)
         self._poll_upload(now)
         if self._dirty_at is not None and now - self._dirty_at >= self.debounce:
             self.apply_settings()

@@ -112,7 +112,7 @@ class Lab(LabGui, LabUploads, LabPush, LabDownloads):
         first = cfg.model
         return cfg, [first] + [m for m, cb in self.cb_models.items() if cb.value and m != first]
 
-    # convenience for tests and the CLI
+    # convenience for tests and the CLI (alike by shape: each property forwards one Session attribute)
     @property
     def runs(self):
         return self.session.runs

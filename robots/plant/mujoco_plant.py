@@ -146,6 +146,7 @@ class MujocoPlant:
             self._count_contacts()
         return True
 
+    # (alike kinematic_qp's read-outs by shape: each property reads its own slot of its own stats array)
     @property
     def servo_error(self) -> float:
         return float(self._stats[P_SERVO])

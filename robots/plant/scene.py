@@ -40,6 +40,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from ..robot import package_file
+
 FALLBACK_RADIUS = 0.03  # m: the sphere that stands for a mesh MuJoCo cannot read
 SERVO_DAMPING = 1.0  # ζ of the servo gains (critically damped)
 MESH_FORMATS = (".stl", ".obj", ".msh")  # what MuJoCo reads
@@ -67,13 +69,8 @@ class Scene:
 def _resolve(fname: str, dirs: tuple[str, ...], urdf_dir: str) -> str | None:
     """A mesh URI as a file path (package://pkg/rest → <dir>/pkg/rest or <dir>/rest), or None."""
     if fname.startswith("package://"):
-        rest = fname[len("package://"):]
-        tail = rest.split("/", 1)[1] if "/" in rest else rest
-        for d in dirs:
-            for cand in (os.path.join(d, rest), os.path.join(d, tail)):
-                if os.path.isfile(cand):
-                    return os.path.abspath(cand)
-        return None
+        found = package_file(fname, dirs)
+        return os.path.abspath(found) if found is not None else None
     if fname.startswith("file://"):
         fname = fname[len("file://"):]
     cand = fname if os.path.isabs(fname) else os.path.join(urdf_dir, fname)
