@@ -15,7 +15,6 @@ import dataclasses
 import math
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 
 from robots.control import ExperimentConfig
@@ -58,12 +57,7 @@ class Eq25Session(PlayCommands):
         self.offline = True  # (Worker's interface; nothing is loaded)
         self.worker = None  # app.lab.worker.Worker while the stepping thread runs
         self.remote = None
-        self._commands: deque[tuple[str, tuple]] = deque()
-        self._dirty_at: float | None = None
-        self._last: float | None = None
-        self._owed = 0.0
-        self._single = 0
-        self._stopped_at: float | None = None
+        self._init_pacing()
 
     # ------------------------------------------------------------ any thread
     def mark_dirty(self) -> None:

@@ -34,7 +34,6 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 
 from robots.control import Experiment, ExperimentConfig
@@ -106,12 +105,7 @@ class Session(RobotLoads, Stepping, SessionUploads):
         self.started_at = clock()
         self.first_step_at: float | None = None  # clock() when the runs first advanced
         self.last_change: dict = {}
-        self._commands: deque[tuple[str, tuple]] = deque()
-        self._dirty_at: float | None = None
-        self._last: float | None = None
-        self._owed = 0.0
-        self._single = 0
-        self._stopped_at: float | None = None
+        self._init_pacing()
         self._sample_every = 1
         self._robots: dict[str | tuple, object] = {}
         self._loading: dict[str | tuple, threading.Thread] = {}

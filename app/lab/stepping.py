@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 
 import numpy as np
 
@@ -24,6 +25,15 @@ class PlayCommands:
     """Mixin of the arm lab's Session and the eq. (25) lab's Eq25Session: the play/pause/speed/loop
     commands and the start of a frame, one home for both (each session has ``playing``, ``version``,
     ``speed``, ``loop``, ``_last``, ``_owed``, ``frames``, ``_commands`` and ``clock``)."""
+
+    def _init_pacing(self) -> None:
+        """The commands queue and the pacing state (both sessions' __init__)."""
+        self._commands: deque[tuple[str, tuple]] = deque()
+        self._dirty_at: float | None = None
+        self._last: float | None = None
+        self._owed = 0.0
+        self._single = 0
+        self._stopped_at: float | None = None
 
     def toggle_play(self) -> None:
         self.pause() if self.playing else self.play()
