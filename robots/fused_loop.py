@@ -168,7 +168,7 @@ class FusedLoop:
                 i += used
         return i, code, i - (code in (STOP_SINGULAR_POSE, STOP_MODEL))
 
-
+    # (run_plant repeats run's loop on purpose: the kinematic hot loop keeps no per-step plant branch)
     def run_plant(self, n: int, plant) -> tuple[int, int, int]:
         """:meth:`run` with a plant (robots.plant): after each step that applied u_k, the plant advances
         and its measured q replaces q_{k+1} = q_k + dt·u_k in the loop state (STOP_PLANT: it failed).

@@ -5,30 +5,27 @@ from __future__ import annotations
 import math
 
 
-def g3(v) -> str:
-    """3 significant digits: 0.887, 1.31e-5 (an exponent below 1e-2); – for None/nan."""
+def _significant(v, digits: int) -> str:
+    """``digits`` significant digits: 0.887, 1.31e-5 (an exponent below 1e-2); – for None/nan."""
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "–"
     v = float(v)
     if v == 0:
         return "0"
     if abs(v) >= 1e-2:
-        return f"{v:.3g}"
-    m, e = f"{v:.2e}".split("e")
+        return f"{v:.{digits}g}"
+    m, e = f"{v:.{digits - 1}e}".split("e")
     return f"{m}e{int(e)}"
+
+
+def g3(v) -> str:
+    """3 significant digits: 0.887, 1.31e-5 (an exponent below 1e-2); – for None/nan."""
+    return _significant(v, 3)
 
 
 def g2(v) -> str:
     """2 significant digits (the same rules as :func:`g3`)."""
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "–"
-    v = float(v)
-    if v == 0:
-        return "0"
-    if abs(v) >= 1e-2:
-        return f"{v:.2g}"
-    m, e = f"{v:.1e}".split("e")
-    return f"{m}e{int(e)}"
+    return _significant(v, 2)
 
 
 def pct(v) -> str:

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from ..waypoints import orientation_eval
-from ..workspace import (
+from ..workspace import (  # (the same slot names as robots.kinematic_qp imports: a list, not logic)
     K_ACC0,
     K_AMAXDT,
     K_DMIN,
