@@ -23,12 +23,13 @@ from .registry import section
 
 NAME = "physics"
 CHECK_T = 1.0
+DIAG_KEYS = ("servo_slow", "servo_fast", "substeps", "dt2")  # the four variants of app.study_physics
 KEYS = (*[k for k in sp.COLUMNS if k not in ("steps_per_second", "message")], "reached_end", "message")
 
 
 def _base(duration: float | None) -> ExperimentConfig:
-    extra = {} if duration is None else {"duration": duration}
-    return ExperimentConfig(robot="panda", path="heart", **extra).validate()
+    cfg = ExperimentConfig(robot="panda", path="heart")
+    return (cfg if duration is None else replace(cfg, duration=duration)).validate()
 
 
 def _one(cfg: ExperimentConfig, robot, variant: str, tag: str = "") -> dict:
@@ -81,6 +82,9 @@ def render(data: dict) -> dict[str, str]:
              for r in full if r["model"] == PROPOSED and r["plant"] == "mujoco"]
     out["physics-diagnosis-table"] = table(["SPTC-AN-FOZNN on MuJoCo: variant", "max error [m]", "servo_error_rad",
                                             "status"], diag, "lrrl")
+    variants = [r for r in full if r["model"] == PROPOSED and r["plant"] == "mujoco" and r["variant"] != "preset"]
+    for key, r in zip(DIAG_KEYS, variants, strict=False):  # in app.study_physics._variants's order
+        out[f"physics.diag.{key}"] = f"{g3(r['max_tracking_error_m'])} m"
     c4 = [_name(m) for m in models if _c4(pre.get((m, "mujoco"), {}))]
     out["physics.c4.mujoco"] = (", ".join(c4) if c4 else "none") + f" ({len(c4)} of {len(models)})"
     an = pre.get((PROPOSED, "mujoco"))
