@@ -57,6 +57,9 @@ def render(data: dict) -> dict[str, str]:
         keep = [_name(m) for m in models if any(r["model"] == m and r["scene"] == scene and r["keeps_accuracy"]
                                                 for r in full)]
         out[f"tasks.keep.{key}"] = (", ".join(keep) if keep else "none") + f" ({len(keep)} of {len(models)})"
+        done = [_name(m) for m in models if any(r["model"] == m and r["scene"] == scene and r["status"] == "done"
+                                                for r in full)]
+        out[f"tasks.done.{key}"] = (", ".join(done) if done else "none") + f" ({len(done)} of {len(models)})"
     pos = {r["model"]: r for r in full if r["scene"] == "position"}
     an = pos.get(PROPOSED)
     if an:
