@@ -79,7 +79,7 @@ def test_check_on_the_fastest_section_passes_and_a_changed_committed_number_fail
     assert all(("eps_end" in ln and target["id"] in ln) or "differs from its stored data" in ln for ln in fails), err
 
 
-@pytest.mark.parametrize("name", ["physics"])  # check subsets measured < 60 s (report of branch wire)
+@pytest.mark.parametrize("name", ["tasks", "physics"])  # check subsets measured < 60 s (report of branch wire)
 def test_check_of_the_beyond_the_paper_sections_passes_on_the_committed_data(name: str, capsys):
     if not (DATA / f"{name}.json").exists():
         pytest.skip("no stored data for the section")
