@@ -10,6 +10,6 @@ __all__ = ["SECTIONS", "Section", "get_section", "section", "load_sections"]
 
 def load_sections() -> dict[str, Section]:
     """Import the modules that register sections; returns the registry."""
-    from . import s4, s5  # noqa: F401
+    from . import envelope, s4, s5  # noqa: F401
 
     return SECTIONS
