@@ -18,7 +18,7 @@ from robots.scenarios import SCENARIOS
 from robots.specs import PAPER_ROBOTS
 from solvers import TABLE1
 
-from .fmt import clean
+from .fmt import clean, g2
 from .registry import section
 
 OUT = Path(__file__).resolve().parents[2] / "out" / "reproduce"
@@ -70,10 +70,46 @@ def render_envelope(data: dict) -> dict[str, str]:
            "envelope-full-table": se.markdown(rows, variants).rstrip("\n")}
     checked = [r for r in rows if r["variant"] == "soft+guard" and r["model"] in se.CHECKED_MODELS]
     bad = se.check_rows(rows, QDOT_MAX)
+    out.update(_quoted(rows))
     out["envelope.runs"] = str(len(rows))
     out["envelope.cases"] = str(len(cases))
     out["envelope.checked"] = str(len(checked))
     out["envelope.checked_ok"] = str(len(checked) - len(bad))
+    return out
+
+
+def _q(v) -> str:
+    """A number as the prose quotes it: 2 significant digits, 100…9999 whole, 1.2e6 from 1e4."""
+    if v is None:
+        return "–"
+    if v == 0 or abs(v) < 1e-2:
+        return g2(v)
+    if abs(v) >= 1e4:
+        m, e = f"{v:.1e}".split("e")
+        return f"{m}e{int(e)}"
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.2g}"
+
+
+def _quoted(rows: list[dict]) -> dict[str, str]:
+    """The numbers the hand-written prose quotes: per variant, the runs over q̇_max / past a limit and the
+    largest |q̇| and violation; the two literal SPTC-NT-ZNN runs it names."""
+    out: dict[str, str] = {}
+    for v in ("literal", "soft", "guard"):
+        vr = [r for r in rows if r["variant"] == v]
+        qd = [r["max_abs_qdot_rad_s"] for r in vr if r["max_abs_qdot_rad_s"] is not None]
+        vi = [r["max_joint_limit_violation_rad"] or 0.0 for r in vr]
+        out[f"envelope.{v}.runs"] = str(len(vr))
+        out[f"envelope.{v}.over_qdot"] = str(sum(q > QDOT_MAX + 1e-9 for q in qd))
+        out[f"envelope.{v}.past_limit"] = str(sum(x > 0.0 for x in vi))
+        out[f"envelope.{v}.max_qdot"] = _q(max(qd, default=None))
+        out[f"envelope.{v}.max_violation"] = _q(max(vi, default=None))
+    out["envelope.guarded.runs"] = str(sum(r["variant"] in ("guard", "soft+guard") for r in rows))
+    ids = {r["id"]: r for r in rows}
+    for sc in ("fast", "out-of-reach"):
+        r = ids.get(f"{sc} | panda | sptc-nt-znn | literal")
+        if r is not None:
+            out[f"envelope.{sc}.nt.max_qdot"] = _q(r["max_abs_qdot_rad_s"])
+            out[f"envelope.{sc}.nt.violation"] = _q(r["max_joint_limit_violation_rad"])
     return out
 
 
@@ -131,7 +167,13 @@ def render_soft_weight(data: dict, robot: str = "panda") -> dict[str, str]:
         q = [get("fast", m) for m in ("sptc-an-foznn", "sptc-nt-znn")]
         qd = " / ".join(se._g(r["max_unguarded_qdot_rad_s"]) if r else "–" for r in q)
         lines.append(f"| {'hard (eq. 26)' if mu is None else _mu(mu)} | " + " | ".join(heart + fast + [qd]) + " |")
-    return {"soft-weight-table": "\n".join(lines), "soft-weight.runs": str(len(data["rows"]))}
+    out = {"soft-weight-table": "\n".join(lines), "soft-weight.runs": str(len(data["rows"]))}
+    hard, nt = ids.get(f"{robot}-heart | {robot} | qp | hard"), ids.get(f"fast | {robot} | sptc-nt-znn | 1e+06")
+    if hard:  # quoted in the prose: the hard task's error, the largest command at the largest μ
+        out["soft-weight.qp.hard"] = g2(hard["max_tracking_error_m"])
+    if nt:
+        out["soft-weight.nt.qdot_1e6"] = _q(nt["max_unguarded_qdot_rad_s"])
+    return out
 
 
 @section("soft-weight", "The price of the soft task, and μ (feasible heart, infeasible fast)", render_soft_weight,
