@@ -114,7 +114,7 @@ def _quoted(rows: list[dict]) -> dict[str, str]:
 
 
 @section("envelope", "Outside the paper's envelope: scenario × robot × model × {literal, soft, guard, soft+guard, "
-         "+clamp}", render_envelope, "648 runs, ≈ 21 min wall at load ≈ 8 (one process); check: 6 runs")
+         "+clamp}", render_envelope, "648 runs, ≈ 15–21 min wall under load (one process); check: 6 runs")
 def compute_envelope(check: bool) -> dict:
     tic = time.perf_counter()
     if check:  # the paper heart (1 s) and the infeasible `fast`, Panda, the proposed model and qp
@@ -177,7 +177,7 @@ def render_soft_weight(data: dict, robot: str = "panda") -> dict[str, str]:
 
 
 @section("soft-weight", "The price of the soft task, and μ (feasible heart, infeasible fast)", render_soft_weight,
-         "72 runs, ≈ 1.6 min; check: 4 runs")
+         "72 runs, ≈ 1.6–4 min; check: 4 runs")
 def compute_soft_weight(check: bool) -> dict:
     tic = time.perf_counter()
     kw = {"weights": (1e4,), "models": ("qp",), "robots": ("panda",)} if check else {}
