@@ -133,9 +133,9 @@ def compute_extras(check: bool) -> dict:
 
 # ---- integrators (ours) ---------------------------------------------------------------------------------------
 
-# The rows this section generates: rk4 at dt = 1e-3 (measured before the stage-time fix at first) and the
-# stiff reference; euler, taylor-zhang and rk4 at 5e-4 are unchanged by the fix (REPRODUCTION's hand table).
-INTEG_RUNS = (("rk4", 1e-3), ("backward-euler", 1e-3))
+# The rows this section generates: euler, taylor-zhang and rk4 at 5e-4 (unchanged by the stage-time fix),
+# rk4 at dt = 1e-3 (measured before that fix at first) and the stiff reference (ours).
+INTEG_RUNS = (("euler", 1e-3), ("taylor-zhang", 1e-3), ("rk4", 5e-4), ("rk4", 1e-3), ("backward-euler", 1e-3))
 
 
 def integ_rows(check: bool) -> list[dict]:
