@@ -263,3 +263,29 @@ def test_lab_goes_on_when_a_drag_makes_the_task_infeasible():
         assert "infeasible" in text and "task = soft" in text, text
     finally:
         server.stop()
+
+
+def test_a_refused_add_is_a_refused_value_not_an_error():
+    """The "Add obstacle" button past the set's limit: the lab refuses the click (the panel's refused-values
+    note says why), raises nothing into viser's thread, and logs no error."""
+    import viser
+
+    from app.lab import Lab
+    from app.lab.obstacles import MAX_OBSTACLES
+    from robots.control import ExperimentConfig
+    from tests.conftest import free_port
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        lab = Lab(server, ExperimentConfig(model="qp", dt=1e-3), ["qp"], playing=False, background_load=False,
+                  clock=FakeClock(), debounce=0.0)
+        for i in range(MAX_OBSTACLES):
+            lab.obstacles.add(center=(0.5, -0.6 + 0.15 * i, 0.9))
+        before = lab.controls.guard.count
+        lab.obstacles._add_clicked()  # the button's handler
+        assert len(lab.obstacles.set) == MAX_OBSTACLES
+        assert lab.controls.guard.count == before + 1
+        assert f"at most {MAX_OBSTACLES} obstacles" in lab.controls.guard.latest[-1]
+        assert lab.log.count == 0
+    finally:
+        server.stop()

@@ -63,11 +63,21 @@ class ObstaclePanel:
             self.md_clearance = gui.add_markdown("no obstacles")
         with lab.plots.panel.add_tab("clearance"):
             self.chart = Chart(gui, "clearance to the obstacles [m] (coal, URDF collision meshes)")
-        self.btn_add.on_click(lambda _e: self.add())
+        self.btn_add.on_click(lambda _e: self._add_clicked())
         self.btn_remove.on_click(lambda _e: self.remove())
         self._sync_dropdown()
 
     # ------------------------------------------------------------ GUI thread
+    def _add_clicked(self) -> None:
+        """The button: a refused add (the set is full, no room beside the path) is a refused value, not an error."""
+        try:
+            self.add()
+        except ValueError as exc:
+            guard = self.lab.controls.guard
+            with guard.lock:
+                guard._refuse(f"Add obstacle: {exc}")
+            self.lab.mark_dirty()
+
     def add(self, center=None) -> int:
         """Add a sphere (beside the target path unless ``center`` is given); the runs restart."""
         s = self.lab.session
