@@ -110,14 +110,23 @@ def test_montecarlo_spec_and_refusals():
 
 
 def test_renice_sets_every_thread_of_a_process():
+    # (a thread may end between the listing of /proc/self/task and its getpriority: skipped, and the waiting
+    # thread is a daemon released in a finally, so the child can never hang on a failed line)
     code = ("import threading, os, time\n"
             "from app.sweep.shipping import renice\n"
-            "ev = threading.Event(); th = threading.Thread(target=ev.wait); th.start()\n"
-            "renice(10)\n"
-            "late = threading.Thread(target=lambda: print('late', os.getpriority(os.PRIO_PROCESS, 0))); late.start()"
-            "; late.join()\n"
-            "print('all', sorted({os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir('/proc/self/task')}))\n"
-            "ev.set()\n")
+            "def prio(t):\n"
+            "    try:\n"
+            "        return os.getpriority(os.PRIO_PROCESS, int(t))\n"
+            "    except ProcessLookupError:\n"
+            "        return None\n"
+            "ev = threading.Event(); th = threading.Thread(target=ev.wait, daemon=True); th.start()\n"
+            "try:\n"
+            "    renice(10)\n"
+            "    late = threading.Thread(target=lambda: print('late', os.getpriority(os.PRIO_PROCESS, 0)))\n"
+            "    late.start(); late.join()\n"
+            "    print('all', sorted({p for p in map(prio, os.listdir('/proc/self/task')) if p is not None}))\n"
+            "finally:\n"
+            "    ev.set()\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
     assert r.returncode == 0, r.stderr
     assert "late 10" in r.stdout and "all [10]" in r.stdout, r.stdout
