@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import shutil
 import time
+import uuid
 from pathlib import Path
 
 import pytest
 
+from app.lab.netupload import UPLOAD_DIR
 from tests.test_lab_browser import CHROMIUM, CHROMIUM_ARGS, _require, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,7 +52,10 @@ def test_plugin_parameter_and_upload_in_chromium(workbench, tmp_path):
     except ImportError:
         _require(False, "playwright (python) is not installed")
     lab, url = workbench
-    good, bad = tmp_path / "up.py", tmp_path / "broken.py"
+    # a file name of its own: an upload of the same name and text is compiled from numba's cache in
+    # well under a second, and its "load checks passed" line is replaced before the page shows it
+    # (CI's full run uploads up.py earlier, in test_lab_netupload)
+    good, bad = tmp_path / f"up_{uuid.uuid4().hex[:12]}.py", tmp_path / "broken.py"
     good.write_text(GOOD)
     bad.write_text(BAD)
     t0 = time.monotonic()
@@ -105,3 +110,4 @@ def test_plugin_parameter_and_upload_in_chromium(workbench, tmp_path):
             assert lab.log.count == 0, lab.log.summaries()
         finally:
             browser.close()
+            (UPLOAD_DIR / good.name).unlink(missing_ok=True)
