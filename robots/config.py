@@ -37,6 +37,7 @@ PROBLEMS = ("robot", "eq25")  # the ``problem`` field: a §5 robot experiment, o
 # the MuJoCo timestep h = dt / physics_substeps must lie in this range [s] (robots.plant, docs/PHYSICS.md)
 PHYSICS_TIMESTEP_RANGE = (1e-6, 5e-3)
 PHYSICS_SUBSTEPS_MAX = 1000
+SEED_MAX = 2**32 - 1  # the white-noise seed's range [0, SEED_MAX] (32 bits: exact in a float field, an int64 column)
 
 
 def is_waypoint_file(path) -> bool:
@@ -79,7 +80,7 @@ def _float_or_urdf(text: str) -> float | str:
 def _f(default, help: str, choices=None, *, label: str | None = None, lo: float | None = None,
        hi: float | None = None, step: float | None = None, lab: bool = False, ours: bool = False,
        group: str = "Parameters", cli: bool = True, ours_choices: tuple = (), open_choices: bool = False,
-       parse=None, multi: bool = False, **kw):
+       parse=None, multi: bool = False, number_field: bool = False, **kw):
     """A field with its metadata, the one home of everything a control or a flag needs.
 
     help: the flag's help and the control's hint; choices: the valid values (a dropdown);
@@ -88,10 +89,11 @@ def _f(default, help: str, choices=None, *, label: str | None = None, lo: float 
     cli: False → no flag of its own (``model_args``: set through ``--set NAME=VALUE``);
     ours_choices: the choices that are ours (the lab labels those options "(ours)" instead);
     open_choices: other values are valid too (path: a waypoint file); parse: text → value (the CLI,
-    sweeps); multi: the flag takes several values, joined by commas (``--locked a=0 b=1``).
+    sweeps); multi: the flag takes several values, joined by commas (``--locked a=0 b=1``);
+    number_field: the control is a number field even where lo and hi are both set (not a slider).
     """
     md: dict = {"help": help, "lab": lab, "ours": ours, "group": group, "cli": cli, "open_choices": open_choices,
-                "multi": multi}
+                "multi": multi, "number_field": number_field}
     if ours_choices:
         md["ours_choices"] = tuple(ours_choices)
     if parse is not None:
@@ -143,7 +145,8 @@ class ExperimentConfig:
     noise: str = _f("cos+white", "noise δ(t) kind (§5: cos t + n̄(t))", NOISE_KINDS, label="Noise", lab=True)
     noise_amplitude: float = _f(1.0, "noise amplitude (§5: 1 → δ = cos t + n̄(t), Δ = 2)",
                                   label="Noise amplitude", lo=0.0, step=0.1, lab=True)
-    seed: int = _f(0, "seed of the white noise", label="Seed", lo=0, step=1, lab=True)
+    seed: int = _f(0, "seed of the white noise, an integer in [0, 2**32 - 1]", label="Seed", lo=0, hi=SEED_MAX,
+                   step=1, lab=True, number_field=True)
     iota: float = _f(1.0, "ι of ρ = ι(q − q₀) (§5: 1)")
     qdot_max: float | str = _f(0.65, "joint-velocity bound q̇± = ±qdot_max [rad/s] (§5: 0.65), or urdf = "
                                "each joint's <limit velocity> (ours)", parse=_float_or_urdf)
@@ -244,6 +247,9 @@ class ExperimentConfig:
         if self.qdot_max != "urdf" and (isinstance(self.qdot_max, (str, bool)) or not (
                 math.isfinite(self.qdot_max) and self.qdot_max > 0)):
             raise ValueError(f"qdot_max must be a finite number > 0 [rad/s] or 'urdf', got {self.qdot_max!r}")
+        if isinstance(self.seed, bool) or not (isinstance(self.seed, (int, float)) and math.isfinite(self.seed)
+                                               and float(self.seed).is_integer() and 0 <= self.seed <= SEED_MAX):
+            raise ValueError(f"seed must be an integer in [0, {SEED_MAX}], got {self.seed!r}")
         positive = ("duration", "dt", "t_c", "gamma", "heart_scale", "singular_threshold", "abort_error")
         for name in positive:
             v = getattr(self, name)

@@ -289,3 +289,26 @@ def test_a_refused_add_is_a_refused_value_not_an_error():
         assert lab.log.count == 0
     finally:
         server.stop()
+
+
+def test_snapshot_reads_centres_and_radii_together_while_another_thread_adds_and_removes():
+    # the abuse bench's loop error: centres and radii read apart, an "Add obstacle" between them
+    import threading
+
+    s = ObstacleSet([Sphere((0.5, 0.0, 0.5), 0.05)])
+    stop = threading.Event()
+
+    def churn():
+        while not stop.is_set():
+            s.add((0.4, 0.1, 0.3), 0.02)
+            s.remove(len(s) - 1)
+
+    th = threading.Thread(target=churn, daemon=True)
+    th.start()
+    try:
+        for _ in range(20_000):
+            pos, radii = s.snapshot(0.3)
+            assert pos.shape == (len(radii), 3)
+    finally:
+        stop.set()
+        th.join(5.0)

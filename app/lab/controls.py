@@ -93,7 +93,8 @@ def control_specs(cls=ExperimentConfig) -> list[ControlSpec]:
         elif base == "bool":
             kind = "checkbox"
         elif base in ("int", "float"):
-            kind = "slider" if md.get("lo") is not None and md.get("hi") is not None and not optional else "number"
+            kind = "slider" if (md.get("lo") is not None and md.get("hi") is not None and not optional
+                               and not md.get("number_field")) else "number"
         else:
             kind = "text"
         out.append(ControlSpec(

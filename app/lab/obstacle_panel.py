@@ -85,7 +85,7 @@ class ObstaclePanel:
         r = min(max(r, 0.01), 0.3)
         if center is None:
             pts = s.runs[0].exp.path.points(200) if s.runs else np.zeros((0, 3))
-            center = place_new(pts, self.set.positions(s.sim_time), self.set.radii(), r)
+            center = place_new(pts, *self.set.snapshot(s.sim_time), r)
         k = self.set.add(center, r)
         self._sync_dropdown(k)
         self.lab._view_dirty = True  # drawn at the next frame, even while paused
@@ -161,7 +161,7 @@ class ObstaclePanel:
         if self._built != (self.set.count_version, len(arms)):
             self._rebuild(len(arms))
         overlay = lab.dd_layout.value == "overlay"
-        pos = self.set.positions(t)
+        pos, radii = self.set.snapshot(t)
         dragging = [ob.dragged and np.any(ob.v != 0.0) for ob in self.set.items]
         for j, (root, balls) in enumerate(zip(self._roots, self._balls, strict=True)):
             base = tuple(float(x) for x in arms[j].root.position) if j < len(arms) else (0.0, 0.0, 0.0)
@@ -170,7 +170,7 @@ class ObstaclePanel:
             if j > 0 and root.visible == overlay:
                 root.visible = not overlay
             for k, (holder, _ball) in enumerate(balls):
-                if k >= len(pos) or (j == 0 and dragging[k]):
+                if k >= len(pos) or (j == 0 and k < len(dragging) and dragging[k]):
                     continue  # the user holds this gizmo
                 p = tuple(float(x) for x in pos[k])
                 if tuple(holder.position) != p:
@@ -181,13 +181,12 @@ class ObstaclePanel:
             s.post("set_obstacles", self.set)
         if now - self._last_readout >= 1.0 / READOUT_HZ or self.set.move_version != self._readout_version:
             self._last_readout = now  # (a drag: at once, as no other frame may come while paused or stopped)
-            self._readout(t, pos)
+            self._readout(t, pos, radii)
 
-    def _readout(self, t: float, pos: np.ndarray) -> None:
+    def _readout(self, t: float, pos: np.ndarray, radii: np.ndarray) -> None:
         s = self.lab.session
         self._readout_version = self.set.move_version
-        radii = self.set.radii()
-        if not len(self.set) or not s.runs:
+        if not len(radii) or not s.runs:
             text = "no obstacles — **Add obstacle** puts one beside the path"
             if self.md_clearance.content != text:
                 self.md_clearance.content = text
@@ -204,7 +203,7 @@ class ObstaclePanel:
             lines.append(f"- {display_name(run.model)}: **{d * 1e3:.1f} mm**{mark} now ({link} ↔ obstacle {ob}), "
                          f"min {lo * 1e3:.1f} mm")
         why = why_infeasible(s.runs[0].exp.path.points(400), pos, radii, ds, s.config.task)
-        if len(parse_obstacles(s.runs[0].exp.config.obstacles)) != len(self.set):
+        if len(parse_obstacles(s.runs[0].exp.config.obstacles)) != len(radii):
             lines.append("⚠️ the runs do not have these obstacles (see the warning above): shown, not avoided")
         for extra in (why, self.note or getattr(s, "obstacle_note", "")):
             if extra:

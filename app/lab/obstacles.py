@@ -149,6 +149,13 @@ class ObstacleSet:
         with self.lock:
             return np.array([ob.radius for ob in self.items], dtype=float)
 
+    def snapshot(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(centres (m, 3) at simulated time t, radii (m,)) read together: a sphere added or removed by
+        a GUI callback between two separate reads would make them disagree."""
+        with self.lock:
+            return (np.array([ob.at(t) for ob in self.items], dtype=float).reshape(-1, 3),
+                    np.array([ob.radius for ob in self.items], dtype=float))
+
     def text(self, t: float = 0.0) -> str | None:
         """The config field's text (a restart at t = 0): a dragged sphere where it is at time t, at rest;
         one the config set moving keeps its c₀ and v."""
