@@ -5,9 +5,11 @@ gets two bare websocket clients (``tests.viser_raw_client``: they speak viser's 
 drain what the server sends, as two browsers would), and --threads threads send random GUI input
 through them: valid and invalid values (NaN, ±inf, ±1e30, out of range, unknown options) for every
 control, model checkboxes, layout/lens/plot dropdowns, Play/Reset/Single step, the CSV/NPZ/PNG
-downloads and the HTML replay. Every 5 s it samples the resident size of the lab's process tree (the
-server and its stepping process); it prints the samples, the growth over the last two thirds of the
-run (the goal is ≤ 30 MB, issue 22), whether a client lost its connection, and how many values the
+downloads and the HTML replay. Every 5 s it samples the resident size of the lab's process tree by
+role (:func:`roles_rss`: the lab's process, its stepping process, and the Monte-Carlo's dask
+workers); it prints the samples, the growth of the first two over the last two thirds of the run
+(the goal is ≤ 30 MB, issue 22; the dask workers exist only while a sweep runs and are reported
+beside it, peak and at the end), whether a client lost its connection, and how many values the
 lab refused. ``--workbench`` puts the workbench's features in use (docs/WORKBENCH.md): a plugin
 network and a composed one in the run (their parameter controls join the abused inputs, as do the
 start-pose sliders), and every ``--upload-every`` s a network file uploaded (two versions of one
@@ -37,22 +39,23 @@ def own_rss() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def tree_rss() -> int:
-    """Resident set size [B] of this process and its children (psutil, else /proc for this one)."""
+def roles_rss(stepping_pid: int | None) -> dict[str, int]:
+    """Resident set size [B] of this process tree by role: ``lab`` (this process: the server, its
+    threads, the Monte-Carlo's dask scheduler), ``stepping`` (the stepping process, pid
+    ``stepping_pid``) and ``sweep`` (every other descendant: the Monte-Carlo's dask workers, which
+    exist while a sweep runs and return their memory to the system when it ends)."""
+    out = {"lab": own_rss(), "stepping": 0, "sweep": 0}
     try:
         import psutil
-
-        me = psutil.Process()
-        total = me.memory_info().rss
-        for child in me.children(recursive=True):
-            try:
-                total += child.memory_info().rss
-            except psutil.Error:
-                pass
-        return total
-    except ImportError:  # this process only
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except ImportError:
+        return out
+    for child in psutil.Process().children(recursive=True):
+        try:
+            rss = child.memory_info().rss
+        except psutil.Error:
+            continue
+        out["stepping" if child.pid == stepping_pid else "sweep"] += rss
+    return out
 
 
 def gui_inputs(lab) -> list[tuple[object, str]]:
@@ -90,7 +93,8 @@ def random_value(h, kind: str, rng: random.Random):
         v = max(v, lo)
     if hi is not None:
         v = min(v, hi)
-    return round(v) if getattr(h, "step", None) == 1 else v
+    # (an integer step: a whole number, while one fits msgpack's int; a field that took 1e30 gives 2e30)
+    return round(v) if getattr(h, "step", None) == 1 and abs(v) < 2.0 ** 63 else v
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -183,26 +187,31 @@ def main(argv: list[str] | None = None) -> int:
     threads = [threading.Thread(target=abuse, args=(i,), daemon=True) for i in range(args.threads)]
     if uploads:
         threads.append(threading.Thread(target=upload, daemon=True))
+    def stepping_pid() -> int | None:
+        proc = getattr(lab.session.remote, "_proc", None)
+        return getattr(proc, "pid", None)
+
     t0 = time.monotonic()
-    samples: list[tuple[float, int]] = [(0.0, tree_rss())]
-    server_samples: list[int] = [own_rss()]  # the lab's process alone (the rest: its stepping process)
+    samples: list[tuple[float, dict[str, int]]] = [(0.0, roles_rss(stepping_pid()))]
     for th in threads:
         th.start()
     snap0 = None
     try:
         while (t := time.monotonic() - t0) < args.seconds:
             time.sleep(min(5.0, args.seconds - t))
-            samples.append((time.monotonic() - t0, tree_rss()))
-            server_samples.append(own_rss())
+            roles = roles_rss(stepping_pid())
+            samples.append((time.monotonic() - t0, roles))
             if args.trace and snap0 is None and samples[-1][0] >= args.seconds / 3:
                 import tracemalloc
 
                 tracemalloc.start(8)
                 snap0 = tracemalloc.take_snapshot()
-            print(f"[{samples[-1][0]:6.1f} s] RSS {samples[-1][1] / 1e6:7.1f} MB (server {own_rss() / 1e6:6.1f}) · "
-                  f"inputs {sum(sent)} · dropped clicks {lab.dropped_clicks} · "
-                  f"refused {lab.controls.guard.count} · run #{lab.run_id} · clients "
-                  f"{len(server.get_clients())}", flush=True)
+            mc = getattr(getattr(lab, "montecarlo", None), "mc", None)
+            print(f"[{samples[-1][0]:6.1f} s] RSS lab {roles['lab'] / 1e6:6.1f} MB + stepping "
+                  f"{roles['stepping'] / 1e6:6.1f} MB = {(roles['lab'] + roles['stepping']) / 1e6:6.1f} MB · sweep "
+                  f"workers {roles['sweep'] / 1e6:6.1f} MB ({getattr(mc, 'status', '-')}) · inputs {sum(sent)} · "
+                  f"refused {lab.controls.guard.count} · run #{lab.run_id} · clients {len(server.get_clients())}",
+                  flush=True)
     finally:
         stop.set()
         for th in threads:
@@ -216,26 +225,35 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{stat.size_diff / 1e6:+8.2f} MB in {stat.count_diff:+d} blocks:")
             print("\n".join("      " + line for line in stat.traceback.format()[-8:]))
     i3 = next(i for i, (t, _) in enumerate(samples) if t >= args.seconds / 3)
-    third = samples[i3][1]
-    growth = samples[-1][1] - third
-    server_growth = server_samples[-1] - server_samples[i3]
+    (_, third), (_, end) = samples[i3], samples[-1]
+
+    def grew(*roles: str) -> float:
+        return round(sum(end[r] - third[r] for r in roles) / 1e6, 1)
+
+    growth = grew("lab", "stepping")
     closed = [c.closed for c in clients if c.closed]
     summary = {"seconds": args.seconds, "threads": args.threads, "models": models, "arenas": arenas or "glibc",
                "workbench": args.workbench, "uploads": len(upload_results), "upload_id": lab.session.upload_id,
                "stepping_processes_replaced": lab.session.recycled,
                "inputs": sum(sent),
-               "refused": lab.controls.guard.count, "rss_start_mb": round(samples[0][1] / 1e6, 1),
-               "rss_at_one_third_mb": round(third / 1e6, 1), "rss_end_mb": round(samples[-1][1] / 1e6, 1),
-               "growth_last_two_thirds_mb": round(growth / 1e6, 1),
-               "lab_process_growth_last_two_thirds_mb": round(server_growth / 1e6, 1),
-               "stepping_process_growth_last_two_thirds_mb": round((growth - server_growth) / 1e6, 1),
+               "refused": lab.controls.guard.count,
+               "rss_start_mb": round((samples[0][1]["lab"] + samples[0][1]["stepping"]) / 1e6, 1),
+               "rss_at_one_third_mb": round((third["lab"] + third["stepping"]) / 1e6, 1),
+               "rss_end_mb": round((end["lab"] + end["stepping"]) / 1e6, 1),
+               "growth_last_two_thirds_mb": growth,
+               "lab_process_growth_last_two_thirds_mb": grew("lab"),
+               "stepping_process_growth_last_two_thirds_mb": grew("stepping"),
+               "sweep_workers_peak_mb": round(max(r["sweep"] for _, r in samples) / 1e6, 1),
+               "sweep_workers_end_mb": round(end["sweep"] / 1e6, 1),
                "connections_closed": closed,
                "send_errors": len(errors), "send_error_examples": sorted(set(errors))[:3], "int_fields": ints,
                "replays": len(list(view_module.REPLAY_DIR.iterdir())),
                "log_errors": lab.log.count, "log": lab.log.summaries(3)}
-    print(f"RSS growth over the last two thirds: {growth / 1e6:.1f} MB (goal ≤ 30 MB; the lab's process "
-          f"{server_growth / 1e6:+.1f} MB, its stepping process {(growth - server_growth) / 1e6:+.1f} MB); "
-          f"connections closed: {len(closed)}; inputs {sum(sent)}, refused {lab.controls.guard.count}")
+    print(f"RSS growth over the last two thirds: {growth:.1f} MB (goal ≤ 30 MB; the lab's process "
+          f"{grew('lab'):+.1f} MB, its stepping process {grew('stepping'):+.1f} MB; the Monte-Carlo's dask "
+          f"workers, which end with their sweep, not counted: peak {summary['sweep_workers_peak_mb']} MB, "
+          f"{summary['sweep_workers_end_mb']} MB at the end); connections closed: {len(closed)}; inputs {sum(sent)}, "
+          f"refused {lab.controls.guard.count}")
     print(json.dumps(summary, default=str))
     for c in clients:
         c.close()

@@ -9,6 +9,16 @@ from robots.control import ExperimentConfig
 class FakeRemote:
     def __init__(self, growth: int):
         self.growth, self.closed, self.replacement = growth, False, None
+        self.calls: list[tuple] = []
+
+    def warm(self, cfg, models):
+        self.calls.append(("warm", tuple(models)))
+
+    def setup(self, exps):
+        self.calls.append(("setup", len(exps)))
+
+    def reset(self, exps, which):
+        self.calls.append(("reset", tuple(which)))
 
     def fresh(self):
         self.closed = True
@@ -34,3 +44,25 @@ def test_a_grown_stepping_process_is_replaced_and_a_small_one_kept():
     s.remote = FakeRemote(10 ** 12)
     s._recycle_remote()
     assert s.recycled == 1
+
+
+def test_a_fresh_stepping_process_takes_the_runs_when_the_new_settings_are_refused(monkeypatch):
+    # bench_lab_abuse: a replaced process then a refused setting left the new child without runs, and the
+    # next Reset failed there (IndexError) and the lab fell back to stepping in its own process
+    import app.lab.session as session_module
+
+    s = Session(lambda: (ExperimentConfig(model="qp", duration=0.05), ["qp"]), background_load=False)
+    assert s.apply_settings() and len(s.runs) == 1
+    big = FakeRemote(s.stepper_growth_limit + 1)
+    s.remote = big
+
+    def refused(*_a, **_k):
+        raise ValueError("a setting the experiment refuses")
+
+    monkeypatch.setattr(session_module, "Experiment", refused)
+    assert not s.apply_settings(force=True) and "Not applied" in s.warning
+    new = big.replacement
+    assert big.closed and s.remote is new and s.recycled == 1
+    assert new.calls == [("warm", ("qp",)), ("setup", 1), ("reset", (0,))], new.calls
+    s.reset()
+    assert new.calls[-1] == ("reset", (0,)) and s.remote is new

@@ -1,23 +1,26 @@
 """Monte-Carlo from a button: the lab's current settings over N seeds, as a dask sweep in the background.
 
-No viser here (``app.lab.montecarlo_panel`` is the panel). :meth:`MonteCarlo.start` builds a sweep of
-the project's engine (``app.sweep``: grid, store, engine) whose axes are the page's networks × seed
-0 … N−1 and whose fixed values are the page's settings that differ from ExperimentConfig's defaults
-(so ``python -m app.sweep report FOLDER`` reads it like any sweep; the folder keeps the plugins'
-text), and runs it in a thread of its own on a LocalCluster of ``workers`` processes (default: one
-fewer than the cores, at least one) whose threads run at niceness ``nice`` (10): the live runs keep
-going beside it at their own priority. Progress is the rows stored so far; :meth:`cancel` cancels
-the remaining tasks (the rows stored stay). When it ends, :attr:`result` holds, per network, the
-max tracking error (a robot: ``max_tracking_error_m``; eq. (25): max |x − x*| after t_c) and the
-median ‖ε‖ after t_c of every seed, the table, and the box plot (``figures/montecarlo_lab.png``);
-:meth:`zip_bytes` is the folder as a zip for the download.
-
-A network that cannot take the first network's own settings (an activation, ``model_args``: the
-fixed values apply to every network of the sweep) is left out, and the panel says so.
+No viser here (``app.lab.montecarlo_panel`` is the panel). :meth:`MonteCarlo.start` builds a sweep
+of the project's engine (``app.sweep``: grid, store, engine) whose axes are the page's networks ×
+seed 0 … N−1 and whose fixed values are the page's settings that differ from ExperimentConfig's
+defaults (so ``python -m app.sweep report FOLDER`` reads it like any sweep; the folder keeps the
+plugins' text), and runs it in a process of its own (:func:`_sweep_process`, relayed by a thread
+here) on a LocalCluster of ``workers`` processes (default: one fewer than the cores, at least one)
+whose threads run at niceness ``nice`` (10): the live runs keep going beside it at their own
+priority. The sweep's process holds its dask scheduler, client and imports, and gives their memory
+back when it ends (in the lab's process they grew it at every start: benchmarks/bench_lab_abuse).
+Progress is the rows stored so far; :meth:`cancel` cancels the remaining tasks (the rows stored
+stay). When it ends, :attr:`result` holds, per network, the max tracking error (a robot:
+``max_tracking_error_m``; eq. (25): max |x − x*| after t_c) and the median ‖ε‖ after t_c of every
+seed, the table, and the box plot (``figures/montecarlo_lab.png``); :meth:`zip_bytes` is the folder
+as a zip for the download. A network that cannot take the first network's own settings (an
+activation, ``model_args``: the fixed values apply to every network of the sweep) is left out, and
+the panel says so.
 """
 
 from __future__ import annotations
 
+import atexit
 import io
 import math
 import os
@@ -183,7 +186,7 @@ class MonteCarlo:
             self._cancel.clear()
             self._set(status="starting", done=0, total=len(sweep.configs), folder=folder, result=None,
                       skipped=skipped, message=f"starting {self.workers} worker(s) (nice {self.nice}) …")
-            self._thread = threading.Thread(target=self._run, args=(sweep, spec, folder, config.problem), daemon=True,
+            self._thread = threading.Thread(target=self._run, args=(spec, folder, config.problem), daemon=True,
                                             name="lab-montecarlo")
             self._thread.start()
             return True
@@ -199,46 +202,56 @@ class MonteCarlo:
             th.join(timeout)
         return not self.running
 
-    def _run(self, sweep, spec: dict, folder: Path, problem: str) -> None:
-        from app.sweep.engine import check_workers, open_client, run_sweep, ship_plugins
-        from app.sweep.report import report
-        from app.sweep.shipping import NiceWorker
-        from app.sweep.store import ResultStore, save_plugins
+    def _run(self, spec: dict, folder: Path, problem: str) -> None:
+        """The sweep runs in a process of its own (:func:`_sweep_process`): its dask scheduler, client
+        and imports leave with it, so the lab's process does not keep them. This thread relays its
+        progress and result."""
+        import multiprocessing as mp
+
         from solvers.plugins import shipped
 
-        models = spec["axes"]["model"]
+        ctx = mp.get_context("spawn")
+        conn, child_conn = ctx.Pipe(duplex=False)
+        cancel = ctx.Event()
+        proc = ctx.Process(target=_sweep_process, name="lab-montecarlo",
+                           args=(spec, str(folder), self.workers, self.nice, problem, shipped(), child_conn, cancel))
         try:
-            store = ResultStore(folder, spec, command=f"the lab's Monte-Carlo ({len(spec['axes']['seed'])} seeds)")
-            save_plugins(folder, shipped())
-            with store, open_client(self.workers) as client:
-                client.register_plugin(NiceWorker(self.nice), name=NiceWorker.name)
-                ship_plugins(client)
-                check_workers(client)
+            proc.start()
+        except OSError as exc:
+            self._set(status="error", message=f"the Monte-Carlo process could not start: {exc}")
+            return
+        child_conn.close()
+        _LIVE.add(proc)
+        ended = False
+        try:
+            while not ended:
                 if self._cancel.is_set():
-                    raise _Cancelled
-                self._set(status="running" if not self._cancel.is_set() else self.status,
-                          message="loading the kernels on the worker(s) …")
-
-                def on_row(row, _client) -> None:
-                    self._set(done=self.done + 1, message=f"{self.done + 1} of {self.total} runs")
-
-                run_sweep(sweep, store, client, progress=False, on_row=on_row, cancel=self._cancel)
-            rows = [r for r in store.rows if r["config_hash"] in set(sweep.hashes())]
-            result = Result.from_rows(rows, models, problem)
-            n = len(spec["axes"]["seed"])
-            what = "eq. (25)" if problem == "eq25" else f"{spec['fixed'].get('robot', 'panda')}"
-            result.plot(models, folder / "figures" / "montecarlo_lab.png",
-                        f"Monte-Carlo over {n} seeds · {what} · {len(rows)} of {self.total} runs")
-            if rows:
-                report(folder)  # report.md / report.csv / the sweep report's figures, for the download
-            cancelled = self._cancel.is_set() and len(rows) < self.total
-            self._set(status="cancelled" if cancelled else "done", result=result,
-                      message=(f"cancelled: {len(rows)} of {self.total} runs kept" if cancelled
-                               else f"done: {len(rows)} runs") + f" · {folder}")
-        except _Cancelled:
-            self._set(status="cancelled", message="cancelled before the first run")
-        except Exception as exc:  # noqa: BLE001 - the thread's boundary: shown in the panel
-            self._set(status="error", message=f"{type(exc).__name__}: {exc}")
+                    cancel.set()
+                try:
+                    if not conn.poll(0.2):
+                        if not proc.is_alive() and not conn.poll(0):
+                            break
+                        continue
+                    kind, *fields = conn.recv()
+                except (EOFError, OSError):
+                    break
+                if kind == "progress":
+                    self._set(done=fields[0], message=fields[1])
+                elif kind == "status":
+                    self._set(status=fields[0] if self.status != "cancelling" else self.status, message=fields[1])
+                else:  # "end": (status, message, result or None)
+                    status, message, result = fields
+                    self._set(status=status, message=message, result=result)
+                    ended = True
+            proc.join(JOIN_TIMEOUT)
+            if not ended:
+                self._set(status="error", message=f"the Monte-Carlo process ended without a result (exit code "
+                                                  f"{proc.exitcode}) · {folder}")
+        finally:
+            if proc.is_alive():
+                _stop(proc, cancel)
+            _LIVE.discard(proc)
+            conn.close()
 
     def zip_bytes(self) -> tuple[str, bytes]:
         """(file name, the sweep folder as a zip)."""
@@ -254,3 +267,95 @@ class MonteCarlo:
 
 class _Cancelled(Exception):
     pass
+
+
+JOIN_TIMEOUT = 30.0  # [s] for the Monte-Carlo process to close its cluster after its result
+_LIVE: set = set()  # Monte-Carlo processes running (ended at the lab's exit: _stop_all)
+
+
+def _stop(proc, cancel, grace: float = 10.0) -> None:
+    """Cancel a Monte-Carlo process (its rows stored stay), then terminate it if it does not end."""
+    cancel.set()
+    proc.join(grace)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join(5.0)
+
+
+@atexit.register
+def _stop_all() -> None:
+    # before multiprocessing's own exit handler, which would wait for these (non-daemon) processes
+    for proc in list(_LIVE):
+        if proc.is_alive():
+            proc.terminate()
+            proc.join(5.0)
+
+
+def _sweep_process(spec: dict, folder: str, workers: int, nice: int, problem: str, plugins, conn, cancel) -> None:
+    """The Monte-Carlo's process: the sweep of ``spec`` into ``folder`` on a LocalCluster of ``workers``
+    niced processes, then its Result, plot and report. Sends ("progress", done, message),
+    ("status", status, message) and at last ("end", status, message, Result | None) on ``conn``;
+    ``cancel`` (a multiprocessing Event) cancels the remaining runs."""
+    from app.sweep.engine import check_workers, open_client, run_sweep, ship_plugins
+    from app.sweep.grid import sweep_from_spec
+    from app.sweep.report import report
+    from app.sweep.shipping import NiceWorker
+    from app.sweep.store import ResultStore, save_plugins
+    from solvers.plugins import load_shipped, shipped
+
+    try:
+        os.nice(nice)  # its scheduler and client too (the workers: NiceWorker)
+    except OSError:
+        pass
+    stop = threading.Event()
+    ended = threading.Event()
+
+    def watch() -> None:
+        while not ended.is_set():
+            if cancel.wait(0.2):
+                stop.set()
+                return
+
+    threading.Thread(target=watch, daemon=True, name="montecarlo-cancel").start()
+    out = Path(folder)
+    done = 0
+    try:
+        load_shipped(plugins)
+        sweep = sweep_from_spec(spec)
+        models = spec["axes"]["model"]
+        total = len(sweep.configs)
+        store = ResultStore(out, spec, command=f"the lab's Monte-Carlo ({len(spec['axes']['seed'])} seeds)")
+        save_plugins(out, shipped())
+        with store, open_client(workers) as client:
+            client.register_plugin(NiceWorker(nice), name=NiceWorker.name)
+            ship_plugins(client)
+            check_workers(client)
+            if stop.is_set():
+                raise _Cancelled
+            conn.send(("status", "running", "loading the kernels on the worker(s) …"))
+
+            def on_row(row, _client) -> None:
+                nonlocal done
+                done += 1
+                conn.send(("progress", done, f"{done} of {total} runs"))
+
+            run_sweep(sweep, store, client, progress=False, on_row=on_row, cancel=stop)
+        rows = [r for r in store.rows if r["config_hash"] in set(sweep.hashes())]
+        result = Result.from_rows(rows, models, problem)
+        n = len(spec["axes"]["seed"])
+        what = "eq. (25)" if problem == "eq25" else f"{spec['fixed'].get('robot', 'panda')}"
+        result.plot(models, out / "figures" / "montecarlo_lab.png",
+                    f"Monte-Carlo over {n} seeds · {what} · {len(rows)} of {total} runs")
+        if rows:
+            report(out)  # report.md / report.csv / the sweep report's figures, for the download
+        cancelled = stop.is_set() and len(rows) < total
+        conn.send(("end", "cancelled" if cancelled else "done",
+                   (f"cancelled: {len(rows)} of {total} runs kept" if cancelled else f"done: {len(rows)} runs")
+                   + f" · {out}", result))
+    except _Cancelled:
+        conn.send(("end", "cancelled", "cancelled before the first run", None))
+    except Exception as exc:  # noqa: BLE001 - the process's boundary: shown in the panel
+        conn.send(("end", "error", f"{type(exc).__name__}: {exc}", None))
+    finally:
+        ended.set()
+        conn.close()

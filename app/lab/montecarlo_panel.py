@@ -48,6 +48,8 @@ class MonteCarloPanel:
             name, content = self.mc.zip_bytes()
             if client is not None:
                 client.send_file_download(name, content)
+        except ValueError as exc:  # no folder yet (the button is disabled then: a script's click), refused
+            self.md_status.content = f"⚠️ {exc}"
         except Exception as exc:  # noqa: BLE001 - a GUI callback's boundary: logged and shown
             if self.on_error is not None:
                 self.on_error("montecarlo", exc)

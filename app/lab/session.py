@@ -180,22 +180,35 @@ class Session(RobotLoads, Stepping, SessionUploads):
             self.compiling = text
             self.version += 1
 
-    def _recycle_remote(self) -> None:
+    def _recycle_remote(self) -> bool:
         """Before the runs restart: a stepping process that grew more than ``stepper_growth_limit``
         since its first set-up (the kernels of networks it ran before; numba never unloads them) is
         replaced by a fresh one, which loads only the kernels of the new runs from numba's cache.
         Not while an upload is checked there."""
         limit = self.stepper_growth_limit
         if not limit or self.upload_busy or getattr(self.remote, "growth", 0) <= limit:
-            return
+            return False
         grown = self.remote.growth
         try:
             self.remote = self.remote.fresh()
         except OSError as exc:  # no new process: keep the one we have
             self.log.error("step", exc)
-            return
+            return False
         self.recycled += 1
         startup_log.info("replaced the stepping process (it had grown %.0f MB since its first runs)", grown / 1e6)
+        return True
+
+    def _resync_remote(self) -> None:
+        """A fresh stepping process whose new runs were then not applied (a bad setting): it takes the
+        current runs, from t = 0 (their state lived in the process it replaced)."""
+        with self.lock:
+            if self.remote is None or not self.runs:
+                return
+            try:
+                self.remote.setup([r.exp for r in self.runs])
+            except RuntimeError as exc:
+                self._remote_failed(exc)
+            self.reset()
 
     def _remote_failed(self, exc: Exception) -> None:
         self.log.error("step", exc)
@@ -234,6 +247,7 @@ class Session(RobotLoads, Stepping, SessionUploads):
         """(Re)start the runs from ``source()``. A bad setting warns and keeps the previous runs."""
         self._dirty_at = None
         force, self._force_next = force or self._force_next, False
+        recycled = False
         try:
             cfg, models = self.source()
             models = list(dict.fromkeys(models))
@@ -253,12 +267,14 @@ class Session(RobotLoads, Stepping, SessionUploads):
                 return False
             if self.remote is not None:  # a new model's kernels: compiled in the child first (not under the lock)
                 try:
-                    self._recycle_remote()
+                    recycled = self._recycle_remote() or recycled
                     self.remote.warm(cfg, models)
                 except RuntimeError as exc:  # (RemoteError) the child failed: step here from now on
                     self._remote_failed(exc)
             exps = [Experiment(model_config(cfg, m, args), robot=robot) for m in models]
         except (ValueError, RuntimeError) as exc:  # a bad setting, or a robot that cannot be loaded
+            if recycled:
+                self._resync_remote()
             self.warning = (f"⚠️ **Not applied** — {exc}. "
                             + ("Keeping the previous run." if self.runs else "Paused."))
             if not self.runs:
