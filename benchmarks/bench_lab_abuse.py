@@ -231,6 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         return round(sum(end[r] - third[r] for r in roles) / 1e6, 1)
 
     growth = grew("lab", "stepping")
+
+    def peak(lo: float, hi: float) -> float:  # the largest lab + stepping sample in [lo, hi) of the run
+        vals = [r["lab"] + r["stepping"] for t, r in samples if lo * args.seconds <= t < hi * args.seconds + 1e-9]
+        return max(vals) if vals else math.nan
+
+    # a saw-tooth (the stepping process replaced when it grew) bounded from above: its peak stays put
+    peak_growth = round((peak(2 / 3, 1.01) - peak(1 / 3, 2 / 3)) / 1e6, 1)
     closed = [c.closed for c in clients if c.closed]
     summary = {"seconds": args.seconds, "threads": args.threads, "models": models, "arenas": arenas or "glibc",
                "workbench": args.workbench, "uploads": len(upload_results), "upload_id": lab.session.upload_id,
@@ -241,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
                "rss_at_one_third_mb": round((third["lab"] + third["stepping"]) / 1e6, 1),
                "rss_end_mb": round((end["lab"] + end["stepping"]) / 1e6, 1),
                "growth_last_two_thirds_mb": growth,
+               "peak_growth_last_third_vs_middle_third_mb": peak_growth,
                "lab_process_growth_last_two_thirds_mb": grew("lab"),
                "stepping_process_growth_last_two_thirds_mb": grew("stepping"),
                "sweep_workers_peak_mb": round(max(r["sweep"] for _, r in samples) / 1e6, 1),
@@ -252,7 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"RSS growth over the last two thirds: {growth:.1f} MB (goal ≤ 30 MB; the lab's process "
           f"{grew('lab'):+.1f} MB, its stepping process {grew('stepping'):+.1f} MB; the Monte-Carlo's dask "
           f"workers, which end with their sweep, not counted: peak {summary['sweep_workers_peak_mb']} MB, "
-          f"{summary['sweep_workers_end_mb']} MB at the end); connections closed: {len(closed)}; inputs {sum(sent)}, "
+          f"{summary['sweep_workers_end_mb']} MB at the end); the peak of the last third above the middle "
+          f"third's: {peak_growth:+.1f} MB; connections closed: {len(closed)}; inputs {sum(sent)}, "
           f"refused {lab.controls.guard.count}")
     print(json.dumps(summary, default=str))
     for c in clients:

@@ -46,9 +46,10 @@ def test_a_grown_stepping_process_is_replaced_and_a_small_one_kept():
     assert s.recycled == 1
 
 
-def test_a_fresh_stepping_process_takes_the_runs_when_the_new_settings_are_refused(monkeypatch):
-    # bench_lab_abuse: a replaced process then a refused setting left the new child without runs, and the
-    # next Reset failed there (IndexError) and the lab fell back to stepping in its own process
+def test_a_refused_setting_leaves_the_stepping_process_and_its_runs_as_they_were(monkeypatch):
+    # bench_lab_abuse: the process was replaced before a setting the experiment then refused, so the new
+    # child had no runs, the next Reset failed there (IndexError) and the lab stepped in its own process
+    # from then on. The new runs are now built first; only then is a grown process replaced.
     import app.lab.session as session_module
 
     s = Session(lambda: (ExperimentConfig(model="qp", duration=0.05), ["qp"]), background_load=False)
@@ -59,10 +60,12 @@ def test_a_fresh_stepping_process_takes_the_runs_when_the_new_settings_are_refus
     def refused(*_a, **_k):
         raise ValueError("a setting the experiment refuses")
 
+    real = session_module.Experiment
     monkeypatch.setattr(session_module, "Experiment", refused)
     assert not s.apply_settings(force=True) and "Not applied" in s.warning
+    assert s.remote is big and not big.closed and s.recycled == 0 and big.calls == []
+    monkeypatch.setattr(session_module, "Experiment", real)
+    assert s.apply_settings(force=True)  # accepted: replaced, then warmed and set up with the new runs
     new = big.replacement
     assert big.closed and s.remote is new and s.recycled == 1
-    assert new.calls == [("warm", ("qp",)), ("setup", 1), ("reset", (0,))], new.calls
-    s.reset()
-    assert new.calls[-1] == ("reset", (0,)) and s.remote is new
+    assert new.calls == [("warm", ("qp",)), ("setup", 1)], new.calls

@@ -198,18 +198,6 @@ class Session(RobotLoads, Stepping, SessionUploads):
         startup_log.info("replaced the stepping process (it had grown %.0f MB since its first runs)", grown / 1e6)
         return True
 
-    def _resync_remote(self) -> None:
-        """A fresh stepping process whose new runs were then not applied (a bad setting): it takes the
-        current runs, from t = 0 (their state lived in the process it replaced)."""
-        with self.lock:
-            if self.remote is None or not self.runs:
-                return
-            try:
-                self.remote.setup([r.exp for r in self.runs])
-            except RuntimeError as exc:
-                self._remote_failed(exc)
-            self.reset()
-
     def _remote_failed(self, exc: Exception) -> None:
         self.log.error("step", exc)
         self.remote = None  # step in process from now on
@@ -247,7 +235,6 @@ class Session(RobotLoads, Stepping, SessionUploads):
         """(Re)start the runs from ``source()``. A bad setting warns and keeps the previous runs."""
         self._dirty_at = None
         force, self._force_next = force or self._force_next, False
-        recycled = False
         try:
             cfg, models = self.source()
             models = list(dict.fromkeys(models))
@@ -265,16 +252,15 @@ class Session(RobotLoads, Stepping, SessionUploads):
                 self.warning = f"⏳ loading robot {cfg.robot}… (the previous run goes on)"
                 self.version += 1
                 return False
-            if self.remote is not None:  # a new model's kernels: compiled in the child first (not under the lock)
+            exps = [Experiment(model_config(cfg, m, args), robot=robot) for m in models]
+            if self.remote is not None:  # a new model's kernels: compiled in the child (not under the lock), once
+                # the new runs are built (a refused setting then leaves the child and its runs as they were)
                 try:
-                    recycled = self._recycle_remote() or recycled
+                    self._recycle_remote()
                     self.remote.warm(cfg, models)
                 except RuntimeError as exc:  # (RemoteError) the child failed: step here from now on
                     self._remote_failed(exc)
-            exps = [Experiment(model_config(cfg, m, args), robot=robot) for m in models]
         except (ValueError, RuntimeError) as exc:  # a bad setting, or a robot that cannot be loaded
-            if recycled:
-                self._resync_remote()
             self.warning = (f"⚠️ **Not applied** — {exc}. "
                             + ("Keeping the previous run." if self.runs else "Paused."))
             if not self.runs:
