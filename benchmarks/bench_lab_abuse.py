@@ -21,6 +21,7 @@ file in turn, and a broken file), as with ``--allow-upload-code``.
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import math
 import os
@@ -112,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="the workbench's features in use: my-znn (examples/my_znn.py) and znn/sign-bi-power in "
                          "the run, network uploads every --upload-every s")
     ap.add_argument("--upload-every", type=float, default=10.0, help="[s] between two network uploads (--workbench)")
+    ap.add_argument("--jumps", type=float, default=0.0, metavar="MB",
+                    help="sample the lab's process at 10 Hz and print the inputs of the 3 s before each rise of "
+                         "at least MB between two samples (0: off)")
     ap.add_argument("--trace", action="store_true",
                     help="print tracemalloc's largest Python allocation growth over the last two thirds")
     args = ap.parse_args(argv)
@@ -158,12 +162,16 @@ def main(argv: list[str] | None = None) -> int:
     sent = [0] * args.threads
     errors: list[str] = []
 
+    recent: collections.deque = collections.deque(maxlen=400)  # (time, label, value) of the inputs sent
+
     def abuse(i: int) -> None:
         rng = random.Random(args.seed * 1000 + i)
         while not stop.is_set():
             h, kind = rng.choice(inputs)
             try:
-                rng.choice(clients).set_value(h, random_value(h, kind, rng))
+                value = random_value(h, kind, rng)
+                rng.choice(clients).set_value(h, value)
+                recent.append((time.monotonic(), str(h.label), value))
                 sent[i] += 1
             except Exception as exc:  # noqa: BLE001 - a closed connection: counted, reported
                 errors.append(f"{type(exc).__name__}: {exc}")
@@ -178,6 +186,7 @@ def main(argv: list[str] | None = None) -> int:
         while not stop.wait(args.upload_every):
             name, content = uploads[k % len(uploads)]
             k += 1
+            recent.append((time.monotonic(), "(upload)", name))
             try:
                 lab.upload_network(name, content)
             except Exception as exc:  # noqa: BLE001 - reported
@@ -187,6 +196,21 @@ def main(argv: list[str] | None = None) -> int:
     threads = [threading.Thread(target=abuse, args=(i,), daemon=True) for i in range(args.threads)]
     if uploads:
         threads.append(threading.Thread(target=upload, daemon=True))
+
+    def jumps() -> None:
+        last = own_rss()
+        while not stop.wait(0.1):
+            now = own_rss()
+            if now - last >= args.jumps * 1e6:
+                t = time.monotonic()
+                print(f"  jump +{(now - last) / 1e6:.1f} MB at {t - t0:.1f} s, after:", flush=True)
+                for tk, label, value in list(recent):
+                    if t - tk <= 3.0:
+                        print(f"    {tk - t:+.2f} s {label} = {value!r}"[:160], flush=True)
+            last = now
+
+    if args.jumps > 0:
+        threads.append(threading.Thread(target=jumps, daemon=True))
     def stepping_pid() -> int | None:
         proc = getattr(lab.session.remote, "_proc", None)
         return getattr(proc, "pid", None)
