@@ -44,13 +44,14 @@ Two views of the same geometry, one per use:
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
+
+from .robot import per_robot
 
 __all__ = ["Capsule", "Capsules", "Clearance", "arm_capsules", "clearance", "collision_model", "min_obstacle_clearance",
            "segment_points", "sphere_capsule_distance"]
@@ -116,7 +117,7 @@ def _geometry_of(robot_or_model, urdf_path: str | None = None, package_dirs=()) 
     return robot_or_model.model, collision_model(robot_or_model)
 
 
-@functools.lru_cache(maxsize=16)
+@per_robot
 def collision_model(robot) -> pin.GeometryModel:
     """The URDF's collision geometry on the robot's (reduced) model (cached per Robot object)."""
     return pin.buildGeomFromUrdf(robot.model, robot.urdf_path, pin.COLLISION, package_dirs=list(robot.package_dirs))
@@ -233,7 +234,7 @@ def arm_capsules(robot_or_model, urdf_path: str | None = None, package_dirs=()) 
                     np.array(B, dtype=np.float64).reshape(-1, 3), np.array(R, dtype=np.float64))
 
 
-@functools.lru_cache(maxsize=16)
+@per_robot
 def _robot_capsules(robot) -> Capsules:
     return arm_capsules(robot)
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -154,3 +156,24 @@ def _package_handler(package_dirs: tuple[str, ...], urdf_path: str) -> Callable[
         return yourdfpy.filename_handler_magic(fname, dir=os.path.dirname(urdf_path))
 
     return handler
+
+
+def per_robot(fn: Callable[[Robot], object]) -> Callable[[Robot], object]:
+    """Cache ``fn(robot)`` for as long as that Robot lives (a WeakKeyDictionary, thread-safe). An
+    ``lru_cache`` keyed by Robot kept every arm it had seen alive, with its meshes and collision
+    geometry: a lab that showed its 12 arms in turn kept ~200 MB (benchmarks/bench_lab_abuse)."""
+    cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+    lock = threading.Lock()
+
+    @functools.wraps(fn)
+    def cached(robot: Robot):
+        with lock:
+            if robot in cache:
+                return cache[robot]
+        value = fn(robot)
+        with lock:
+            return cache.setdefault(robot, value)
+
+    cached.cache_clear = cache.clear  # type: ignore[attr-defined]  # (as lru_cache's, for tests)
+    return cached
+

@@ -69,3 +69,38 @@ def test_a_refused_setting_leaves_the_stepping_process_and_its_runs_as_they_were
     new = big.replacement
     assert big.closed and s.remote is new and s.recycled == 1
     assert new.calls == [("warm", ("qp",)), ("setup", 1)], new.calls
+
+
+def test_the_session_keeps_the_arms_used_last_and_lets_older_ones_go():
+    # bench_lab_abuse: the 12 shipped arms shown in turn stayed loaded (~200 MB); the per-robot caches
+    # (collision geometry, capsules, link meshes) held them too, as lru_cache keys
+    import gc
+    import weakref
+
+    from app.lab.robot_loads import ROBOTS_KEPT
+    from robots.robot import per_robot
+
+    class Arm:  # a Robot stand-in: identity-hashed, weak-referenceable
+        pass
+
+    loads: list[str] = []
+
+    def loader(name):
+        loads.append(name)
+        return Arm()
+
+    s = Session(lambda: (ExperimentConfig(model="qp"), ["qp"]), background_load=False, loader=loader)
+    seen = per_robot(lambda robot: object())
+    refs = []
+    for name in ("panda", "rizon4", "ur5", "ur10", "kinova"):
+        arm = s._get_robot(ExperimentConfig(robot=name))
+        seen(arm)
+        refs.append(weakref.ref(arm))
+        del arm
+    assert list(s._robots) == ["ur5", "ur10", "kinova"] and len(s._robots) == ROBOTS_KEPT
+    gc.collect()
+    assert [r() is None for r in refs] == [True, True, False, False, False]  # the per-robot cache let go too
+    s._get_robot(ExperimentConfig(robot="ur5"))  # used again: the newest, nothing loaded
+    assert list(s._robots) == ["ur10", "kinova", "ur5"] and loads.count("ur5") == 1
+    s._get_robot(ExperimentConfig(robot="panda"))  # dropped before: loaded again
+    assert loads.count("panda") == 2 and list(s._robots) == ["kinova", "ur5", "panda"]

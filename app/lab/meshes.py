@@ -14,7 +14,6 @@ An unreadable or unwritable cache is skipped.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import importlib.util
 import os
@@ -25,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from robots.arms import frame_id
+from robots.robot import per_robot
 
 MAX_FACES = 24000  # per arm, after decimation
 CACHE_VERSION = 1
@@ -89,7 +89,7 @@ def _save_cached(meshes: tuple[LinkMesh, ...], path: Path) -> None:
         pass
 
 
-@functools.lru_cache(maxsize=8)
+@per_robot
 def link_meshes(robot) -> tuple[LinkMesh, ...]:
     """The robot's visual meshes grouped by link (cached per Robot object, and on disk)."""
     path = _cache_file(robot)
