@@ -156,11 +156,13 @@ class MonteCarlo:
         self.version = 0  # +1 at every change the panel shows
         self._cancel = threading.Event()
         self._thread: threading.Thread | None = None
+        self._finished = True  # the last sweep's result (or error) is in
         self._lock = threading.Lock()
 
     @property
     def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+        """True from start until the result (the sweep's process may still be closing its cluster)."""
+        return self._thread is not None and self._thread.is_alive() and not self._finished
 
     def _set(self, **kw) -> None:
         for k, v in kw.items():
@@ -184,6 +186,7 @@ class MonteCarlo:
             stamp = time.strftime("%Y%m%d-%H%M%S")
             folder = self.root / f"mc-{stamp}-{len(list(self.root.glob(f'mc-{stamp}*'))) if self.root.exists() else 0}"
             self._cancel.clear()
+            self._finished = False
             self._set(status="starting", done=0, total=len(sweep.configs), folder=folder, result=None,
                       skipped=skipped, message=f"starting {self.workers} worker(s) (nice {self.nice}) …")
             self._thread = threading.Thread(target=self._run, args=(spec, folder, config.problem), daemon=True,
@@ -218,6 +221,7 @@ class MonteCarlo:
         try:
             proc.start()
         except OSError as exc:
+            self._finished = True
             self._set(status="error", message=f"the Monte-Carlo process could not start: {exc}")
             return
         child_conn.close()
@@ -241,10 +245,11 @@ class MonteCarlo:
                     self._set(status=fields[0] if self.status != "cancelling" else self.status, message=fields[1])
                 else:  # "end": (status, message, result or None)
                     status, message, result = fields
+                    self._finished = ended = True
                     self._set(status=status, message=message, result=result)
-                    ended = True
             proc.join(JOIN_TIMEOUT)
             if not ended:
+                self._finished = True
                 self._set(status="error", message=f"the Monte-Carlo process ended without a result (exit code "
                                                   f"{proc.exitcode}) · {folder}")
         finally:
