@@ -34,10 +34,11 @@ def test_a_grown_stepping_process_is_replaced_and_a_small_one_kept():
     assert s.remote is small and s.recycled == 0
     big = FakeRemote(s.stepper_growth_limit + 1)
     s.remote = big
-    s.check_upload("x.py", "")  # not while an upload is (to be) checked there
+    s._upload_running = ("x.py", "", big)  # not while an upload is being checked there
     s._recycle_remote()
     assert s.remote is big
-    s._upload_wanted = None
+    s._upload_running = None
+    s.check_upload("x.py", "")  # one only queued: checked in the new process
     s._recycle_remote()
     assert big.closed and s.remote is big.replacement and s.recycled == 1
     s.stepper_growth_limit = 0  # 0: never

@@ -184,9 +184,9 @@ class Session(RobotLoads, Stepping, SessionUploads):
         """Before the runs restart: a stepping process that grew more than ``stepper_growth_limit``
         since its first set-up (the kernels of networks it ran before; numba never unloads them) is
         replaced by a fresh one, which loads only the kernels of the new runs from numba's cache.
-        Not while an upload is checked there."""
+        Not while an upload is being checked there (one only queued is checked in the new process)."""
         limit = self.stepper_growth_limit
-        if not limit or self.upload_busy or getattr(self.remote, "growth", 0) <= limit:
+        if not limit or self._upload_running is not None or getattr(self.remote, "growth", 0) <= limit:
             return False
         grown = self.remote.growth
         try:
