@@ -13,6 +13,7 @@ import threading
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -158,15 +159,18 @@ def _package_handler(package_dirs: tuple[str, ...], urdf_path: str) -> Callable[
     return handler
 
 
-def per_robot(fn: Callable[[Robot], object]) -> Callable[[Robot], object]:
+_T = TypeVar("_T")
+
+
+def per_robot(fn: Callable[[Robot], _T]) -> Callable[[Robot], _T]:
     """Cache ``fn(robot)`` for as long as that Robot lives (a WeakKeyDictionary, thread-safe). An
     ``lru_cache`` keyed by Robot kept every arm it had seen alive, with its meshes and collision
     geometry: a lab that showed its 12 arms in turn kept ~200 MB (benchmarks/bench_lab_abuse)."""
-    cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+    cache: weakref.WeakKeyDictionary[Robot, _T] = weakref.WeakKeyDictionary()
     lock = threading.Lock()
 
     @functools.wraps(fn)
-    def cached(robot: Robot):
+    def cached(robot: Robot) -> _T:
         with lock:
             if robot in cache:
                 return cache[robot]
