@@ -24,6 +24,7 @@ import atexit
 import io
 import math
 import os
+import signal
 import threading
 import time
 import zipfile
@@ -282,8 +283,16 @@ def _stop(proc, cancel, grace: float = 10.0) -> None:
     """Cancel a Monte-Carlo process (its rows stored stay), then terminate it if it does not end."""
     cancel.set()
     proc.join(grace)
+    _terminate(proc)
+
+
+def _terminate(proc) -> None:
+    """SIGTERM (the process closes its cluster on the way out: _sweep_process), then SIGKILL."""
     if proc.is_alive():
         proc.terminate()
+        proc.join(10.0)
+    if proc.is_alive():
+        proc.kill()
         proc.join(5.0)
 
 
@@ -291,9 +300,7 @@ def _stop(proc, cancel, grace: float = 10.0) -> None:
 def _stop_all() -> None:
     # before multiprocessing's own exit handler, which would wait for these (non-daemon) processes
     for proc in list(_LIVE):
-        if proc.is_alive():
-            proc.terminate()
-            proc.join(5.0)
+        _terminate(proc)
 
 
 def _sweep_process(spec: dict, folder: str, workers: int, nice: int, problem: str, plugins, conn, cancel) -> None:
@@ -312,6 +319,11 @@ def _sweep_process(spec: dict, folder: str, workers: int, nice: int, problem: st
         os.nice(nice)  # its scheduler and client too (the workers: NiceWorker)
     except OSError:
         pass
+
+    def on_term(_signum, _frame):  # the lab exits: unwind, so that the cluster and its workers are closed
+        raise SystemExit(143)
+
+    signal.signal(signal.SIGTERM, on_term)
     stop = threading.Event()
     ended = threading.Event()
 
