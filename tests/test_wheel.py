@@ -123,7 +123,11 @@ def test_tvqp_run_from_outside_the_checkout(venv):
     for mod in ("app/headless", "app/__main__", "robots/control", "solvers/kkt"):
         pkg, name = mod.split("/")
         assert any(f"{site / pkg}/" in ln and f"{name}." in ln for ln in loaded), f"{mod} not loaded from {site}"
-    assert not any(str(REPO) in ln for ln in loaded), [ln for ln in loaded if str(REPO) in ln][:3]
+    # nothing from the checkout's packages (a venv made inside the checkout, as the README's
+    # `python3 -m venv .venv` does, is under REPO too: its site-packages are not the checkout's sources)
+    source = tuple(f"{REPO / pkg}/" for pkg in ("app", "robots", "solvers", "benchmarks", "examples"))
+    from_checkout = [ln for ln in loaded if any(s in ln for s in source)]
+    assert not from_checkout, from_checkout[:3]
 
 
 def test_tvqp_lab_sweep_and_study_help(venv):
