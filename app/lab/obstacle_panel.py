@@ -127,9 +127,8 @@ class ObstaclePanel:
         for root in self._roots:
             root.remove()
         self._roots, self._balls = [], []
-        m = len(self.set)
-        pos0 = self.set.positions(self._last_t)
-        radii = self.set.radii()
+        pos0, radii = self.set.snapshot(self._last_t)
+        m = len(radii)
         for j in range(n_arms):
             root = sc.add_frame(f"/obstacles/a{j}", show_axes=False)
             balls = []

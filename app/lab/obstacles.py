@@ -142,12 +142,10 @@ class ObstacleSet:
 
     def positions(self, t: float) -> np.ndarray:
         """(m, 3) centres at simulated time t."""
-        with self.lock:
-            return np.array([ob.at(t) for ob in self.items], dtype=float).reshape(-1, 3)
+        return self.snapshot(t)[0]
 
     def radii(self) -> np.ndarray:
-        with self.lock:
-            return np.array([ob.radius for ob in self.items], dtype=float)
+        return self.snapshot(0.0)[1]
 
     def snapshot(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(centres (m, 3) at simulated time t, radii (m,)) read together: a sphere added or removed by

@@ -49,10 +49,9 @@ class RobotLoads:
     def _keep_recent(self) -> None:
         """Drop the arms used longest ago beyond ROBOTS_KEPT (never the one the runs use)."""
         old = [k for k in list(self._robots) if self._robots.get(k) is not getattr(self, "robot", None)]
-        dropped = 0
-        while len(self._robots) > ROBOTS_KEPT and old:
-            self._robots.pop(old.pop(0), None)
-            dropped += 1
+        dropped = old[:max(0, len(self._robots) - ROBOTS_KEPT)]  # the oldest first (dicts keep their order)
+        for k in dropped:
+            self._robots.pop(k, None)
         if dropped:
             from .memory import trim
 

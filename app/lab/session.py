@@ -180,23 +180,22 @@ class Session(RobotLoads, Stepping, SessionUploads):
             self.compiling = text
             self.version += 1
 
-    def _recycle_remote(self) -> bool:
+    def _recycle_remote(self) -> None:
         """Before the runs restart: a stepping process that grew more than ``stepper_growth_limit``
         since its first set-up (the kernels of networks it ran before; numba never unloads them) is
         replaced by a fresh one, which loads only the kernels of the new runs from numba's cache.
         Not while an upload is being checked there (one only queued is checked in the new process)."""
         limit = self.stepper_growth_limit
         if not limit or self._upload_running is not None or getattr(self.remote, "growth", 0) <= limit:
-            return False
+            return
         grown = self.remote.growth
         try:
             self.remote = self.remote.fresh()
         except OSError as exc:  # no new process: keep the one we have
             self.log.error("step", exc)
-            return False
+            return
         self.recycled += 1
         startup_log.info("replaced the stepping process (it had grown %.0f MB since its first runs)", grown / 1e6)
-        return True
 
     def _remote_failed(self, exc: Exception) -> None:
         self.log.error("step", exc)
