@@ -23,6 +23,7 @@ import pytest
 from numba.core import event
 
 from app.lab import remote as R
+from app.lab import remote_child
 from robots import warmup
 from robots.config import ExperimentConfig
 from robots.loading import load_robot
@@ -58,7 +59,7 @@ def slow_compiling_serve(conn) -> None:
         return real(models, config, robot, progress, **kw)
 
     warmup.warm = slow_warm
-    R.serve(conn)
+    remote_child.serve(conn)
 
 
 def hanging_serve(conn) -> None:
@@ -66,7 +67,7 @@ def hanging_serve(conn) -> None:
     from robots.control import Experiment
 
     Experiment.step_many = lambda self, n: time.sleep(SLOW_S) or 0
-    R.serve(conn)
+    remote_child.serve(conn)
 
 
 # ------------------------------------------------------------------ robots.warmup

@@ -34,7 +34,7 @@ or on one base (overlay), with an error lens that magnifies the tracking error.
   eq25_view.py, eq25_session.py, eq25_runs.py, eq25_plots.py, eq25_switch.py
                the paper's §4 example live (--problem eq25): page, runs, plots, the robot ↔ eq. (25) switch
   montecarlo.py, montecarlo_panel.py  "Run N seeds": a background dask sweep, its box plot and zip
-  worker.py, remote.py, remote_channel.py  the stepping process (runs step in a child) and its pipe
+  worker.py, remote.py, remote_child.py, remote_channel.py  the stepping process: parent side, child side, pipe
   server.py    LabLoop, the flags and main()
 """
 

@@ -29,10 +29,8 @@ any length never times out, while a child that hangs elsewhere (a step) still do
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing as mp
 import os
-import traceback
 from collections.abc import Callable
 from multiprocessing import shared_memory
 
@@ -80,7 +78,7 @@ class RemoteStepper:
                  wait: bool = True):
         """``on_progress(done, total, label, compiling)``: the child's compile progress (called on
         the thread that sent the command; compiling False once the command is done). ``target``:
-        the child's loop (default :func:`serve`; tests pass a wrapper). ``prewarm`` (config,
+        the child's loop (default :func:`app.lab.remote_child.serve`; tests pass a wrapper). ``prewarm`` (config,
         models): the child warms them as soon as it has started, before its first answer (the lab
         starts it before building the page, so the two overlap). ``wait``: wait for the child's
         first answer here (else at the first command)."""
@@ -91,6 +89,8 @@ class RemoteStepper:
         args = (child,) if prewarm is None else (child, (*prewarm, offline, shipped()))
         self._target = target
         self.base_rss = 0  # the child's resident size after its first set-up [B] (0: none yet)
+        from .remote_child import serve
+
         self._proc = ctx.Process(target=target or serve, args=args, name="lab-stepping", daemon=True)
         self._proc.start()
         child.close()
@@ -258,127 +258,3 @@ class RemoteStepper:
             self._proc.terminate()
             self._proc.join(2.0)  # a loaded machine: give SIGTERM a moment before anyone asks alive
         self._release()
-
-
-def _warm(ch: _Channel, robots: dict, config: ExperimentConfig, models: list[str], offline, plugins=()):
-    """The child's side of RemoteStepper.warm: the lab's path only (it never records). ``plugins``: the
-    parent's plugin files (solvers.plugins.shipped), loaded first so that their networks can be warmed."""
-    from robots import warmup
-    from robots.loading import arm_key, load_arm
-    from solvers.plugins import load_shipped
-
-    load_shipped(plugins)
-
-    arm = arm_key(config)
-    if arm not in robots:
-        robots[arm] = load_arm(dataclasses.replace(config, offline=offline))
-    ch.warming = ch.watch.compiles
-    try:
-        return warmup.warm(models, config, robots[arm], record=False,
-                           progress=lambda d, n, label: ch.report(d, n, label, ch.compiled()))
-    except ValueError:  # a setting the runs refuse: the parent's own Experiment says why
-        return None
-    finally:
-        with ch.lock:
-            ch.progress, ch.warming = (0, 0, ""), None
-
-
-def serve(conn, prewarm: tuple | None = None) -> None:
-    """The child's loop: answer the parent's commands until "stop" (or the pipe closes).
-    ``prewarm`` (config, models, offline): warm those first (progress to the parent meanwhile)."""
-    with _Channel(conn) as ch:
-        robots: dict = {}
-        if prewarm is not None:
-            try:
-                _warm(ch, robots, *prewarm)
-            except Exception:  # noqa: BLE001 - a bad setting: the parent's own warm (or setup) reports it
-                pass
-        _serve(conn, ch, robots)
-
-
-def _serve(conn, ch: _Channel, robots: dict) -> None:
-    from .memory import trim
-    from .netupload import Checks
-
-    exps: list[Experiment] = []
-    views: list[tuple[np.ndarray, ...]] = []
-    shm = None
-    checks = Checks()  # an uploaded network's compile and ẏ check, beside the stepping
-
-    def write(i: int, error: str = ""):
-        for mine, theirs in zip(_state_vectors(exps[i]), views[i], strict=True):
-            np.copyto(theirs, mine)
-        e = exps[i]
-        return i, e.status, e.message, e.stepper.k, error
-
-    while True:
-        try:
-            msg = conn.recv()
-        except (EOFError, OSError):
-            break
-        op = msg[0]
-        try:
-            if op == "stop":
-                ch.send(("ok", None))
-                break
-            if op == "ping":
-                reply = None
-            elif op == "warm":
-                _, config, models, offline, plugins = msg
-                reply = _warm(ch, robots, config, models, offline, plugins)
-            elif op == "setup":
-                _, configs, offline, name, sizes, plugins = msg
-                from robots.loading import arm_key, load_arm
-                from solvers.plugins import load_shipped
-
-                load_shipped(plugins)  # the parent's plugin files (by text): the same networks here
-                cfgs: list[ExperimentConfig] = configs
-                for c in cfgs:
-                    if arm_key(c) not in robots:
-                        robots[arm_key(c)] = load_arm(dataclasses.replace(c, offline=offline))
-                exps = [Experiment(c, robots[arm_key(c)]) for c in cfgs]
-                if shm is not None:
-                    views = []
-                    shm.close()
-                shm = shared_memory.SharedMemory(name=name)  # the parent owns it (and unlinks it)
-                views = _views(shm.buf, sizes)
-                reply = [write(i) for i in range(len(exps))]
-            elif op == "step":
-                _, which, n = msg
-                reply = []
-                for i in which:
-                    error = ""
-                    try:
-                        exps[i].step_many(n)
-                    except NUMERICAL as exc:  # this run stops (the parent logs it); the others go on
-                        error = f"{type(exc).__name__}: {exc}"
-                    reply.append(write(i, error))
-            elif op == "params":  # a live change of a network's own parameters (its kernel reads prm)
-                _, i, prm, config = msg
-                exps[i].stepper.prm[:] = prm
-                exps[i].stepper.params = config.model_params()
-                exps[i].config = config
-                reply = None
-            elif op == "upload":
-                checks.start(msg[1], msg[2])
-                reply = None
-            elif op == "upload_status":
-                reply = checks.poll()
-            elif op == "obstacles":  # a dragged obstacle (app.lab.obstacles): the next step sees it
-                for i in msg[1]:
-                    exps[i].set_obstacles(msg[2])  # checked (robots.control.Experiment.set_obstacles)
-                reply = None
-            elif op == "reset":
-                for i in msg[1]:
-                    exps[i].reset()
-                reply = [write(i) for i in msg[1]]
-            else:
-                raise ValueError(f"unknown command {op!r}")
-            ch.send(("ok", reply))
-            if op in ("warm", "setup") or (op == "upload_status" and reply is not None):
-                trim()  # numba's compile (LLVM) freed tens of MB: back to the system (app.lab.memory)
-        except Exception:  # noqa: BLE001 - the child's boundary: the parent raises RemoteError with it
-            ch.send(("error", traceback.format_exc()))
-    views = []
-    if shm is not None:
-        shm.close()
