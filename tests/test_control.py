@@ -193,3 +193,15 @@ def test_start_pose_beside_a_limit(robots):
         Experiment(ExperimentConfig(start_joint=1, start_margin=10.0), robots["panda"])
     with pytest.raises(ValueError, match="start_joint"):
         ExperimentConfig(start_joint=-1).validate()
+
+
+def test_the_seed_is_an_integer_in_0_to_2_pow_32_minus_1():
+    # the lab's abuse bench: a seed of 1e30 was accepted (and 2**70 reached the page's field)
+    from robots.config import SEED_MAX
+
+    assert SEED_MAX == 2**32 - 1
+    for ok in (0, 7, 3.0, SEED_MAX):
+        assert ExperimentConfig(seed=ok).validate().seed == ok
+    for bad in (-1, 2.5, SEED_MAX + 1, 1e30, math.nan, math.inf, True):
+        with pytest.raises(ValueError, match=r"seed must be an integer in \[0, 4294967295\]"):
+            ExperimentConfig(seed=bad).validate()
